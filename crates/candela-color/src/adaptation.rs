@@ -27,7 +27,14 @@ pub const CAT_NAMES: &str = "sharp, bradford, cat02, cat16, vonkries (hpe), xyz"
 
 impl Cat {
     /// All transforms.
-    pub const ALL: [Cat; 6] = [Cat::Sharp, Cat::Bradford, Cat::Cat02, Cat::Cat16, Cat::VonKries, Cat::XyzScaling];
+    pub const ALL: [Cat; 6] = [
+        Cat::Sharp,
+        Cat::Bradford,
+        Cat::Cat02,
+        Cat::Cat16,
+        Cat::VonKries,
+        Cat::XyzScaling,
+    ];
 
     /// The XYZ -> cone-space matrix.
     pub fn matrix(self) -> Mat3 {

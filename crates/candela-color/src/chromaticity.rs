@@ -105,7 +105,11 @@ pub fn lab_to_xyz(lab: Lab, white: Xyz) -> Xyz {
     } else {
         lab[0] / CIE_KAPPA
     };
-    [lab_f_inv(fx) * white[0], yr * white[1], lab_f_inv(fz) * white[2]]
+    [
+        lab_f_inv(fx) * white[0],
+        yr * white[1],
+        lab_f_inv(fz) * white[2],
+    ]
 }
 
 /// CIE 1976 L*u*v* of `xyz` relative to `white`.
@@ -162,7 +166,11 @@ mod tests {
         assert!((g[0] - 49.496).abs() < 1e-3);
         // sRGB red (0.4124, 0.2126, 0.0193) under D65: Lab (53.24, 80.09, 67.20).
         let r = xyz_to_lab([0.412456, 0.212673, 0.019334], D65);
-        assert!((r[0] - 53.24).abs() < 0.01 && (r[1] - 80.09).abs() < 0.02 && (r[2] - 67.20).abs() < 0.02);
+        assert!(
+            (r[0] - 53.24).abs() < 0.01
+                && (r[1] - 80.09).abs() < 0.02
+                && (r[2] - 67.20).abs() < 0.02
+        );
     }
 
     #[test]

@@ -72,7 +72,10 @@ impl Table {
 
     /// Column `name` as a spectrum.
     pub fn spectrum(&self, name: &str) -> Option<Spectrum> {
-        let i = self.columns.iter().position(|c| c.eq_ignore_ascii_case(name))?;
+        let i = self
+            .columns
+            .iter()
+            .position(|c| c.eq_ignore_ascii_case(name))?;
         Spectrum::new(self.wavelengths.clone(), self.values[i].clone()).ok()
     }
 }

@@ -146,7 +146,12 @@ struct Rendering {
     to_xyz: Box<dyn Fn([f64; 3]) -> Xyz>,
 }
 
-fn prepare(method: &Method, space: &RgbSpace, lighting: &Lighting, patches: &[(String, Spectrum)]) -> Result<Rendering> {
+fn prepare(
+    method: &Method,
+    space: &RgbSpace,
+    lighting: &Lighting,
+    patches: &[(String, Spectrum)],
+) -> Result<Rendering> {
     let obs = Observer::Cie1931TwoDegree;
     let cmfs = obs.cmfs();
     let total_y = cmfs.xyz_of(&lighting.total())?[1];
@@ -282,7 +287,14 @@ mod tests {
     fn prefiltered_direct_is_exact_and_naive_is_not() {
         let l = Lighting::equal_luminance(&["A"]).unwrap();
         for space in spaces() {
-            let pre = compare(&l, &Method::Prefiltered("A".into()), &space, Order::Direct, patches()).unwrap();
+            let pre = compare(
+                &l,
+                &Method::Prefiltered("A".into()),
+                &space,
+                Order::Direct,
+                patches(),
+            )
+            .unwrap();
             assert!(pre.max < 1e-9, "{}: {}", space.name(), pre.max);
             let naive = compare(&l, &Method::Naive, &space, Order::Direct, patches()).unwrap();
             assert!(naive.median > 0.5, "{}: {}", space.name(), naive.median);
@@ -292,15 +304,41 @@ mod tests {
     #[test]
     fn sharp_beats_xyz_for_naive_rendering_as_in_table_1() {
         let l = Lighting::equal_luminance(&["A"]).unwrap();
-        let xyz = compare(&l, &Method::Naive, &RgbSpace::xyz(), Order::Direct, patches()).unwrap();
-        let sharp = compare(&l, &Method::Naive, &RgbSpace::sharp(), Order::Direct, patches()).unwrap();
-        assert!(sharp.median < xyz.median, "sharp {} xyz {}", sharp.median, xyz.median);
+        let xyz = compare(
+            &l,
+            &Method::Naive,
+            &RgbSpace::xyz(),
+            Order::Direct,
+            patches(),
+        )
+        .unwrap();
+        let sharp = compare(
+            &l,
+            &Method::Naive,
+            &RgbSpace::sharp(),
+            Order::Direct,
+            patches(),
+        )
+        .unwrap();
+        assert!(
+            sharp.median < xyz.median,
+            "sharp {} xyz {}",
+            sharp.median,
+            xyz.median
+        );
     }
 
     #[test]
     fn one_bounce_prefiltered_is_small_but_not_zero() {
         let l = Lighting::equal_luminance(&["F2"]).unwrap();
-        let r = compare(&l, &Method::Prefiltered("F2".into()), &RgbSpace::sharp(), Order::OneBounce, patches()).unwrap();
+        let r = compare(
+            &l,
+            &Method::Prefiltered("F2".into()),
+            &RgbSpace::sharp(),
+            Order::OneBounce,
+            patches(),
+        )
+        .unwrap();
         assert_eq!(r.count, 576);
         assert!(r.median > 0.0 && r.median < 3.0, "{}", r.median);
     }

@@ -123,7 +123,8 @@ pub fn cie_f(n: usize) -> Result<Spectrum> {
 }
 
 /// The names [`by_name`] understands.
-pub const NAMES: &str = "A, D50, D55, D65, D75, D<cct> (e.g. D93), E, F1..F12, BB<K> or <K>K (black body)";
+pub const NAMES: &str =
+    "A, D50, D55, D65, D75, D<cct> (e.g. D93), E, F1..F12, BB<K> or <K>K (black body)";
 
 /// A named illuminant: `A`, `D50`, `D55`, `D65`, `D75` (CIE tables), any other `Dnn`
 /// (D series at nn*100 K), `E`, `F1`..`F12`, `BB2856`/`2856K` (black body).
@@ -139,7 +140,9 @@ pub fn by_name(name: &str) -> Result<Spectrum> {
         "A" => return Ok(cie_a(&grid_300_830)),
         "E" => return Ok(cie_e(&Grid::cie_1nm())),
         "D50" | "D55" | "D65" | "D75" => {
-            return Ok(data::cie_d_illuminants().spectrum(&n).expect("table has it"))
+            return Ok(data::cie_d_illuminants()
+                .spectrum(&n)
+                .expect("table has it"))
         }
         _ => {}
     }
@@ -189,7 +192,10 @@ mod tests {
         assert!((a.value_at(560.0, Extrapolation::Zero) - 100.0).abs() < 1e-9);
         // CIE 015:2004 Table T.3: A = (0.44757, 0.40745).
         let xy = xy_of(&a);
-        assert!((xy[0] - 0.44757).abs() < 5e-5 && (xy[1] - 0.40745).abs() < 5e-5, "{xy:?}");
+        assert!(
+            (xy[0] - 0.44757).abs() < 5e-5 && (xy[1] - 0.40745).abs() < 5e-5,
+            "{xy:?}"
+        );
         // CIE table value at 300 nm: 0.930483.
         assert!((a.value_at(300.0, Extrapolation::Zero) - 0.930483).abs() < 1e-5);
     }
@@ -197,9 +203,15 @@ mod tests {
     #[test]
     fn d65_and_d50_are_at_their_cie_chromaticities() {
         let xy = xy_of(&by_name("D65").unwrap());
-        assert!((xy[0] - 0.31272).abs() < 5e-5 && (xy[1] - 0.32903).abs() < 5e-5, "{xy:?}");
+        assert!(
+            (xy[0] - 0.31272).abs() < 5e-5 && (xy[1] - 0.32903).abs() < 5e-5,
+            "{xy:?}"
+        );
         let xy = xy_of(&by_name("D50").unwrap());
-        assert!((xy[0] - 0.34567).abs() < 5e-5 && (xy[1] - 0.35851).abs() < 5e-5, "{xy:?}");
+        assert!(
+            (xy[0] - 0.34567).abs() < 5e-5 && (xy[1] - 0.35851).abs() < 5e-5,
+            "{xy:?}"
+        );
     }
 
     #[test]
@@ -220,7 +232,10 @@ mod tests {
     fn fluorescent_f2_chromaticity() {
         // CIE 015:2004 Table T.8: F2 = (0.37208, 0.37529).
         let xy = xy_of(&by_name("F2").unwrap());
-        assert!((xy[0] - 0.37208).abs() < 1e-4 && (xy[1] - 0.37529).abs() < 1e-4, "{xy:?}");
+        assert!(
+            (xy[0] - 0.37208).abs() < 1e-4 && (xy[1] - 0.37529).abs() < 1e-4,
+            "{xy:?}"
+        );
         assert!(cie_f(13).is_err());
     }
 
@@ -228,7 +243,10 @@ mod tests {
     fn blackbody_2856_is_close_to_a() {
         let xy = xy_of(&by_name("2856K").unwrap());
         // A is defined with the older c2, so the CODATA black body differs slightly.
-        assert!((xy[0] - 0.44757).abs() < 2e-3 && (xy[1] - 0.40745).abs() < 2e-3, "{xy:?}");
+        assert!(
+            (xy[0] - 0.44757).abs() < 2e-3 && (xy[1] - 0.40745).abs() < 2e-3,
+            "{xy:?}"
+        );
         assert!(by_name("BB-5").is_err());
         assert!(by_name("nonsense").is_err());
     }

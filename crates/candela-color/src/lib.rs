@@ -6,6 +6,9 @@
 //! Y = 1; absolute quantities keep their radiometric units (W/sr/m²/nm for spectral
 //! radiance, giving cd/m² as 683 × Y).
 
+// Index loops over 3x3 matrices read more clearly in tests than iterator chains.
+#![cfg_attr(test, allow(clippy::needless_range_loop))]
+
 pub mod adaptation;
 pub mod cct;
 pub mod chromaticity;

@@ -52,7 +52,11 @@ impl Mat3 {
     pub fn inverse(&self) -> Result<Mat3> {
         let m = &self.0;
         let det = self.determinant();
-        let scale = self.0.iter().flatten().fold(0.0_f64, |a, &b| a.max(b.abs()));
+        let scale = self
+            .0
+            .iter()
+            .flatten()
+            .fold(0.0_f64, |a, &b| a.max(b.abs()));
         if !det.is_finite() || det.abs() <= 1e-14 * scale.powi(3) {
             return Err(ColorError::Singular(format!("determinant {det:e}")));
         }
@@ -84,7 +88,11 @@ mod tests {
 
     #[test]
     fn inverse_round_trips() {
-        let m = Mat3([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]);
+        let m = Mat3([
+            [0.4124, 0.3576, 0.1805],
+            [0.2126, 0.7152, 0.0722],
+            [0.0193, 0.1192, 0.9505],
+        ]);
         let p = m.mul(&m.inverse().unwrap());
         for i in 0..3 {
             for j in 0..3 {

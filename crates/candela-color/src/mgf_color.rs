@@ -147,7 +147,11 @@ impl MgfColor {
                 }
             }
             if wl.len() < 2 {
-                return Err(illegal("cspec samples inside 380..780 nm", wl.len() as f64, ">= 2"));
+                return Err(illegal(
+                    "cspec samples inside 380..780 nm",
+                    wl.len() as f64,
+                    ">= 2",
+                ));
             }
             Spectrum::new(wl, vals)?
         } else {
@@ -159,7 +163,10 @@ impl MgfColor {
         }
         let mut samples = [0.0; MGF_SAMPLES];
         let grid = mgf_grid();
-        for (s, v) in samples.iter_mut().zip(source.sample(&grid, Extrapolation::Zero)) {
+        for (s, v) in samples
+            .iter_mut()
+            .zip(source.sample(&grid, Extrapolation::Zero))
+        {
             *s = v / peak;
         }
         let c = MgfColor::spectral(samples);
@@ -256,7 +263,11 @@ impl MgfColor {
 
     /// Σ ȳ s over the grid (relative luminance of the samples).
     fn luminance_weight(&self) -> f64 {
-        self.samples.iter().enumerate().map(|(i, s)| s * ybar41(i)).sum()
+        self.samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| s * ybar41(i))
+            .sum()
     }
 
     /// Which representation defined this colour.
@@ -306,7 +317,9 @@ mod tests {
         assert!(g.is_grey());
         assert!((g.efficacy() - 178.0).abs() < 0.1, "{}", g.efficacy());
         let flat = MgfColor::from_cspec(380.0, 780.0, &[5.0; 41]).unwrap();
-        assert!((flat.xy()[0] - 1.0 / 3.0).abs() < 1e-12 && (flat.xy()[1] - 1.0 / 3.0).abs() < 1e-12);
+        assert!(
+            (flat.xy()[0] - 1.0 / 3.0).abs() < 1e-12 && (flat.xy()[1] - 1.0 / 3.0).abs() < 1e-12
+        );
         assert_eq!(flat.defined(), Defined::Spectrum);
     }
 
@@ -314,7 +327,11 @@ mod tests {
     fn cct_matches_planckian_chromaticity() {
         // The parser library gives (0.4476, 0.4074) for 2856 K on its 10 nm grid.
         let c = MgfColor::from_cct(2856.0).unwrap();
-        assert!((c.xy()[0] - 0.4476).abs() < 1e-3 && (c.xy()[1] - 0.4074).abs() < 1e-3, "{:?}", c.xy());
+        assert!(
+            (c.xy()[0] - 0.4476).abs() < 1e-3 && (c.xy()[1] - 0.4074).abs() < 1e-3,
+            "{:?}",
+            c.xy()
+        );
         assert!(MgfColor::from_cct(999.0).is_err());
     }
 

@@ -48,8 +48,11 @@ impl Cmfs {
 
     /// One function (0 = x̄, 1 = ȳ, 2 = z̄) as a spectrum.
     pub fn component(&self, k: usize) -> Spectrum {
-        Spectrum::new(self.grid.wavelengths(), self.xyz.iter().map(|v| v[k]).collect())
-            .expect("CMF grid is valid")
+        Spectrum::new(
+            self.grid.wavelengths(),
+            self.xyz.iter().map(|v| v[k]).collect(),
+        )
+        .expect("CMF grid is valid")
     }
 
     /// Σ v(λ) x̄(λ) Δλ etc. for values already sampled on [`Cmfs::grid`].
@@ -58,7 +61,11 @@ impl Cmfs {
     /// `values` has the wrong length, which is a programming error.
     #[inline]
     pub fn integrate_sampled(&self, values: &[f64]) -> Xyz {
-        assert_eq!(values.len(), self.xyz.len(), "values must be on the CMF grid");
+        assert_eq!(
+            values.len(),
+            self.xyz.len(),
+            "values must be on the CMF grid"
+        );
         let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
         for (v, c) in values.iter().zip(&self.xyz) {
             x += v * c[0];
@@ -135,8 +142,12 @@ impl Observer {
         static TWO: OnceLock<Cmfs> = OnceLock::new();
         static TEN: OnceLock<Cmfs> = OnceLock::new();
         match self {
-            Observer::Cie1931TwoDegree => TWO.get_or_init(|| Cmfs::from_table(data::cie1931_2deg())),
-            Observer::Cie1964TenDegree => TEN.get_or_init(|| Cmfs::from_table(data::cie1964_10deg())),
+            Observer::Cie1931TwoDegree => {
+                TWO.get_or_init(|| Cmfs::from_table(data::cie1931_2deg()))
+            }
+            Observer::Cie1964TenDegree => {
+                TEN.get_or_init(|| Cmfs::from_table(data::cie1964_10deg()))
+            }
         }
     }
 

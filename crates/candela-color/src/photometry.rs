@@ -21,7 +21,9 @@ pub fn photopic_v() -> Spectrum {
 
 /// The CIE 1951 scotopic luminous efficiency function V'(λ).
 pub fn scotopic_v() -> Spectrum {
-    data::cie1951_scotopic().spectrum("v_prime").expect("table has v_prime")
+    data::cie1951_scotopic()
+        .spectrum("v_prime")
+        .expect("table has v_prime")
 }
 
 fn weighted_integral(s: &Spectrum, lef: &Spectrum) -> f64 {
@@ -30,8 +32,11 @@ fn weighted_integral(s: &Spectrum, lef: &Spectrum) -> f64 {
     let (lo, hi) = lef.range();
     let grid = Grid::new(lo, hi, 1.0).expect("valid grid");
     let sv = s.sample(&grid, Extrapolation::Zero);
-    let product = Spectrum::new(grid.wavelengths(), sv.iter().zip(lef.values()).map(|(a, b)| a * b).collect())
-        .expect("valid grid");
+    let product = Spectrum::new(
+        grid.wavelengths(),
+        sv.iter().zip(lef.values()).map(|(a, b)| a * b).collect(),
+    )
+    .expect("valid grid");
     product.integral()
 }
 
@@ -106,7 +111,10 @@ mod tests {
         let k = luminous_efficacy(&s).unwrap();
         assert!((k - 182.4).abs() < 0.5, "{k}");
         assert!((radiance_rgb_luminance([1.0, 1.0, 1.0]) - 179.0).abs() < 1e-9);
-        assert_eq!(candela_to_w_per_sr(w_per_sr_to_candela(2.0, 179.0), 179.0), 2.0);
+        assert_eq!(
+            candela_to_w_per_sr(w_per_sr_to_candela(2.0, 179.0), 179.0),
+            2.0
+        );
         assert_eq!(lumens_to_watts(watts_to_lumens(3.0, 683.0), 683.0), 3.0);
     }
 }

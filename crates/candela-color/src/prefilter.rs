@@ -69,7 +69,9 @@ impl Prefilter {
 
     /// Eq. 1: XYZ of a reflectance under the dominant illuminant, white Y = 1.
     pub fn reflectance_xyz(&self, reflectance: &Spectrum) -> Result<Xyz> {
-        self.observer.cmfs().xyz_reflective(reflectance, &self.illuminant)
+        self.observer
+            .cmfs()
+            .xyz_reflective(reflectance, &self.illuminant)
     }
 
     /// The prefiltered, white-balanced RGB reflectance: diag(1/RGB_w) M_S XYZ_m.

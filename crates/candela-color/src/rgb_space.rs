@@ -39,7 +39,12 @@ pub fn normalised_primary_matrix(primaries: [Xy; 3], white: Xy) -> Result<Mat3> 
 
 impl RgbSpace {
     /// A space from primaries and white (the matrix derived exactly, as in App. B).
-    pub fn from_primaries(name: &str, primaries: [Xy; 3], white: Xy, transfer: Transfer) -> Result<RgbSpace> {
+    pub fn from_primaries(
+        name: &str,
+        primaries: [Xy; 3],
+        white: Xy,
+        transfer: Transfer,
+    ) -> Result<RgbSpace> {
         for xy in primaries.iter().chain(std::iter::once(&white)) {
             if !xy[0].is_finite() || !xy[1].is_finite() || xy[1] == 0.0 {
                 return Err(ColorError::OutOfRange {
@@ -264,7 +269,11 @@ mod tests {
     #[test]
     fn srgb_matrix_is_the_iec_one() {
         let m = RgbSpace::srgb().to_xyz_matrix();
-        let want = [[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]];
+        let want = [
+            [0.4124, 0.3576, 0.1805],
+            [0.2126, 0.7152, 0.0722],
+            [0.0193, 0.1192, 0.9505],
+        ];
         for i in 0..3 {
             for j in 0..3 {
                 assert!((m.0[i][j] - want[i][j]).abs() < 1e-4);
@@ -303,7 +312,16 @@ mod tests {
         for k in 0..3 {
             assert!((back[k] - xyz[k]).abs() < 1e-12);
         }
-        for n in ["sRGB", "Rec.2020", "ACEScg", "p3", "Adobe RGB", "xyz", "radiance", "ap0"] {
+        for n in [
+            "sRGB",
+            "Rec.2020",
+            "ACEScg",
+            "p3",
+            "Adobe RGB",
+            "xyz",
+            "radiance",
+            "ap0",
+        ] {
             assert!(RgbSpace::by_name(n).is_ok(), "{n}");
         }
         assert!(RgbSpace::by_name("nope").is_err());
@@ -311,7 +329,12 @@ mod tests {
 
     #[test]
     fn degenerate_primaries_are_an_error() {
-        let r = RgbSpace::from_primaries("bad", [[0.3, 0.3], [0.3, 0.3], [0.1, 0.1]], D65_XY, Transfer::Linear);
+        let r = RgbSpace::from_primaries(
+            "bad",
+            [[0.3, 0.3], [0.3, 0.3], [0.1, 0.1]],
+            D65_XY,
+            Transfer::Linear,
+        );
         assert!(r.is_err());
     }
 }

@@ -263,7 +263,12 @@ impl Spectrum {
         self.map(|v| v * k)
     }
 
-    fn combine(&self, other: &Spectrum, outside: Extrapolation, f: impl Fn(f64, f64) -> f64) -> Spectrum {
+    fn combine(
+        &self,
+        other: &Spectrum,
+        outside: Extrapolation,
+        f: impl Fn(f64, f64) -> f64,
+    ) -> Spectrum {
         let values = self
             .wavelengths
             .iter()
@@ -297,7 +302,10 @@ impl Spectrum {
 
     /// Largest value.
     pub fn max_value(&self) -> f64 {
-        self.values.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        self.values
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 

@@ -127,7 +127,13 @@ mod tests {
 
     #[test]
     fn round_trips() {
-        for t in [Transfer::Srgb, Transfer::Gamma(2.2), Transfer::Pq, Transfer::Hlg, Transfer::Linear] {
+        for t in [
+            Transfer::Srgb,
+            Transfer::Gamma(2.2),
+            Transfer::Pq,
+            Transfer::Hlg,
+            Transfer::Linear,
+        ] {
             for &l in &[0.0, 0.001, 0.01, 0.18, 0.5, 1.0] {
                 let back = t.decode(t.encode(l));
                 assert!((back - l).abs() < 1e-9, "{t:?} {l} -> {back}");

@@ -1,0 +1,159 @@
+//! `candela demo`: the main job. Until the renderer lands it is the seed App. C colour
+//! experiment (`demo colour`): ColorChecker patches under A, D65, F2, a 2856 K black body
+//! and A+F2, rendered naively and prefiltered in XYZ, sRGB and Sharp RGB, compared with
+//! full spectral integration by CIE 1994 ΔE*.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use candela_color::colorchecker;
+use candela_color::experiment::{self, Order, Row};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::{atomic, chart};
+
+/// Options of `candela demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    #[command(subcommand)]
+    which: Option<DemoKind>,
+    /// Directory for the outputs (created if missing).
+    #[arg(long, short, default_value = "out", global = true)]
+    out: PathBuf,
+}
+
+#[derive(Debug, Subcommand)]
+enum DemoKind {
+    /// Seed App. C: naive vs prefiltered RGB rendering of the ColorChecker, ΔE*94 against
+    /// spectral integration. Writes colour_experiment.csv and colour_experiment.png.
+    Colour,
+}
+
+/// Run the demo.
+pub fn run(args: DemoArgs) -> Result<()> {
+    match args.which.unwrap_or(DemoKind::Colour) {
+        DemoKind::Colour => colour(&args.out),
+    }
+}
+
+fn colour(out: &std::path::Path) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let patches = colorchecker::patches();
+    let cases = experiment::default_cases()?;
+    let spaces = experiment::spaces();
+    let orders = [Order::Direct, Order::OneBounce];
+    eprintln!(
+        "App. C colour experiment: {} ColorChecker patches, {} lighting/method cases, {} spaces",
+        patches.len(),
+        cases.len(),
+        spaces.len()
+    );
+    let total = (cases.len() * spaces.len() * orders.len()) as u64;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} comparisons {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let mut rows = Vec::new();
+    for order in orders {
+        for (lighting, method) in &cases {
+            for space in &spaces {
+                bar.set_message(format!(
+                    "{} {} {}",
+                    lighting.name,
+                    method.label(),
+                    space.name()
+                ));
+                rows.push(experiment::compare(
+                    lighting, method, space, order, patches,
+                )?);
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+
+    print!("{}", table(&rows));
+    let csv_path = out.join("colour_experiment.csv");
+    atomic::write(&csv_path, csv(&rows).as_bytes())?;
+    let png_path = out.join("colour_experiment.png");
+    chart::delta_e_bars(&rows, &png_path)?;
+    eprintln!("wrote {} and {}", csv_path.display(), png_path.display());
+    Ok(())
+}
+
+/// The CSV of all comparisons.
+fn csv(rows: &[Row]) -> String {
+    let mut s = String::from("order,lighting,method,space,median_de94,p98_de94,max_de94,count\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{:.6},{:.6},{:.6},{}",
+            r.order.label(),
+            r.lighting,
+            r.method,
+            r.space,
+            r.median,
+            r.p98,
+            r.max,
+            r.count
+        );
+    }
+    s
+}
+
+/// A Table-1-style text table: one line per (order, lighting, method), 50% / 98% per space.
+fn table(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let spaces: Vec<String> = experiment::spaces()
+        .iter()
+        .map(|sp| sp.name().to_string())
+        .collect();
+    for order in [Order::Direct, Order::OneBounce] {
+        let _ = writeln!(
+            s,
+            "\nCIE 1994 ΔE* percentiles, {} light ({} colours)",
+            order.label(),
+            rows.iter()
+                .find(|r| r.order == order)
+                .map_or(0, |r| r.count)
+        );
+        let _ = write!(s, "{:<10} {:<15}", "lighting", "method");
+        for sp in &spaces {
+            let _ = write!(s, " {:>15}", format!("{sp} 50%/98%"));
+        }
+        s.push('\n');
+        let mut seen = Vec::new();
+        for r in rows.iter().filter(|r| r.order == order) {
+            let key = (r.lighting.clone(), r.method.clone());
+            if seen.contains(&key) {
+                continue;
+            }
+            seen.push(key.clone());
+            let _ = write!(s, "{:<10} {:<15}", key.0, key.1);
+            for sp in &spaces {
+                if let Some(x) = rows.iter().find(|x| {
+                    x.order == order && x.lighting == key.0 && x.method == key.1 && &x.space == sp
+                }) {
+                    let _ = write!(s, " {:>15}", format!("{:.2} / {:.2}", x.median, x.p98));
+                }
+            }
+            s.push('\n');
+        }
+        let _ = write!(s, "{:<26}", "average");
+        for sp in &spaces {
+            let sel: Vec<&Row> = rows
+                .iter()
+                .filter(|x| x.order == order && &x.space == sp)
+                .collect();
+            let n = sel.len().max(1) as f64;
+            let m = sel.iter().map(|x| x.median).sum::<f64>() / n;
+            let p = sel.iter().map(|x| x.p98).sum::<f64>() / n;
+            let _ = write!(s, " {:>15}", format!("{m:.2} / {p:.2}"));
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Run every check of the project: formatting, lints, unit and CLI tests, then the
+# conformance suite against the referee implementations (Python venv in .venv).
+set -euo pipefail
+cd "$(dirname "$0")"
+
+step() { printf '\n==> %s\n' "$*"; }
+
+command -v cargo >/dev/null || { echo "test.sh: cargo not found; install a Rust toolchain (see README.md)" >&2; exit 1; }
+PYTHON=${PYTHON:-python3}
+command -v "$PYTHON" >/dev/null || { echo "test.sh: $PYTHON not found; the conformance suite needs Python 3.10+" >&2; exit 1; }
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy --workspace -- -D warnings"
+cargo clippy --workspace --all-targets --release -- -D warnings
+
+step "cargo test --workspace"
+cargo test --workspace --release
+
+step "build the release binary for the conformance suite"
+cargo build --workspace --release
+
+step "Python venv with the referees (conformance/requirements.txt)"
+if [ ! -x .venv/bin/python ]; then
+    "$PYTHON" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r conformance/requirements.txt
+
+step "pytest conformance/"
+set +e
+CANDELA_BIN="$PWD/target/release/candela" .venv/bin/python -m pytest conformance/ -q
+status=$?
+set -e
+if [ "$status" -eq 5 ]; then
+    echo "test.sh: pytest collected no tests in conformance/ — that is a failure" >&2
+    exit 1
+fi
+exit "$status"
