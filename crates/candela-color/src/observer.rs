@@ -136,6 +136,192 @@ impl Cmfs {
     }
 }
 
+/// Precomputed Eq. 1 weights S(λ) x̄(λ) Δλ / Σ S ȳ Δλ for one illuminant on the CMF grid:
+/// the reflective tristimulus integral of a spectrum sampled on that grid becomes three
+/// dot products. This is the fast path for converting many spectra at once.
+#[derive(Debug, Clone)]
+pub struct TristimulusWeights {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// x̄, ȳ, z̄ sums of one row in a single pass with eight partial sums per component, so
+/// the compiler keeps whole vector registers busy. `fused` selects `mul_add`, which is
+/// only fast where the CPU has FMA (see [`TristimulusWeights::apply_many`]).
+#[inline(always)]
+fn xyz_row<const FUSED: bool>(v: &[f64], wx: &[f64], wy: &[f64], wz: &[f64]) -> Xyz {
+    const L: usize = 8;
+    let n = v.len().min(wx.len()).min(wy.len()).min(wz.len());
+    let (mut ax, mut ay, mut az) = ([0.0f64; L], [0.0f64; L], [0.0f64; L]);
+    let chunks = n / L;
+    let (v8, wx8, wy8, wz8) = (
+        v[..chunks * L].chunks_exact(L),
+        wx[..chunks * L].chunks_exact(L),
+        wy[..chunks * L].chunks_exact(L),
+        wz[..chunks * L].chunks_exact(L),
+    );
+    for (((vc, xc), yc), zc) in v8.zip(wx8).zip(wy8).zip(wz8) {
+        for k in 0..L {
+            let vi = vc[k];
+            if FUSED {
+                ax[k] = vi.mul_add(xc[k], ax[k]);
+                ay[k] = vi.mul_add(yc[k], ay[k]);
+                az[k] = vi.mul_add(zc[k], az[k]);
+            } else {
+                ax[k] += vi * xc[k];
+                ay[k] += vi * yc[k];
+                az[k] += vi * zc[k];
+            }
+        }
+    }
+    let (mut tx, mut ty, mut tz) = (0.0, 0.0, 0.0);
+    for i in chunks * L..n {
+        tx += v[i] * wx[i];
+        ty += v[i] * wy[i];
+        tz += v[i] * wz[i];
+    }
+    let sum = |a: [f64; L]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+    [sum(ax) + tx, sum(ay) + ty, sum(az) + tz]
+}
+
+/// The row loop compiled for AVX2 and FMA; only called after runtime detection.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn rows_avx2_fma(rows: &[f64], n: usize, w: &TristimulusWeights, out: &mut [Xyz]) {
+    for (row, o) in rows.chunks_exact(n).zip(out.iter_mut()) {
+        *o = xyz_row::<true>(row, &w.x, &w.y, &w.z);
+    }
+}
+
+fn rows_portable(rows: &[f64], n: usize, w: &TristimulusWeights, out: &mut [Xyz]) {
+    for (row, o) in rows.chunks_exact(n).zip(out.iter_mut()) {
+        *o = xyz_row::<false>(row, &w.x, &w.y, &w.z);
+    }
+}
+
+impl TristimulusWeights {
+    /// Number of samples each input spectrum must have (the CMF grid length).
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Never true: the CMF grid has samples.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// XYZ (white Y = 1) of one reflectance sampled on the CMF grid.
+    #[inline]
+    pub fn apply(&self, values: &[f64]) -> Xyz {
+        assert_eq!(values.len(), self.x.len(), "values must be on the CMF grid");
+        xyz_row::<false>(values, &self.x, &self.y, &self.z)
+    }
+
+    /// XYZ of many reflectances stored row after row in `values`, in parallel blocks,
+    /// with an AVX2/FMA inner loop where the CPU has it (detected at run time).
+    pub fn apply_many(&self, values: &[f64]) -> Vec<Xyz> {
+        use rayon::prelude::*;
+        let n = self.x.len();
+        assert_eq!(
+            values.len() % n,
+            0,
+            "values must be whole rows on the CMF grid"
+        );
+        let rows = values.len() / n;
+        let mut out = vec![[0.0; 3]; rows];
+        const BLOCK: usize = 256;
+        out.par_chunks_mut(BLOCK)
+            .zip(values.par_chunks(BLOCK * n))
+            .for_each(|(o, v)| self.rows(v, n, o));
+        out
+    }
+
+    fn rows(&self, rows: &[f64], n: usize, out: &mut [Xyz]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                unsafe { rows_avx2_fma(rows, n, self, out) };
+                return;
+            }
+        }
+        rows_portable(rows, n, self, out)
+    }
+}
+
+impl Cmfs {
+    /// Eq. 1 weights for reflectances under `illuminant` (resampled onto the CMF grid,
+    /// constant past its ends), normalised so the perfect reflector has Y = 1.
+    pub fn weights(&self, illuminant: &Spectrum) -> Result<TristimulusWeights> {
+        self.check_overlap(illuminant)?;
+        let s = illuminant.sample(&self.grid, Extrapolation::Constant);
+        let white_y = self.integrate_sampled(&s)[1];
+        if white_y <= 0.0 {
+            return Err(ColorError::OutOfRange {
+                what: "illuminant luminance".into(),
+                value: white_y,
+                range: "> 0".into(),
+            });
+        }
+        let k = self.grid.step() / white_y;
+        let comp = |c: usize| {
+            s.iter()
+                .zip(&self.xyz)
+                .map(|(si, cm)| si * cm[c] * k)
+                .collect()
+        };
+        Ok(TristimulusWeights {
+            x: comp(0),
+            y: comp(1),
+            z: comp(2),
+        })
+    }
+}
+
+impl Cmfs {
+    /// Eq. 1 weights folded onto the wavelengths a reflectance was measured at (e.g. a
+    /// 5 nm or 10 nm table): applying them to the raw samples gives exactly what
+    /// [`Cmfs::xyz_reflective`] gives after linear resampling to 1 nm (constant past the
+    /// ends), since resampling is linear. Far fewer multiplications per spectrum.
+    pub fn weights_for_samples(
+        &self,
+        illuminant: &Spectrum,
+        wavelengths: &[f64],
+    ) -> Result<TristimulusWeights> {
+        // Validate the grid the same way a spectrum does.
+        let probe = Spectrum::new(wavelengths.to_vec(), vec![0.0; wavelengths.len()])?;
+        self.check_overlap(&probe)?;
+        let fine = self.weights(illuminant)?;
+        let m = wavelengths.len();
+        let (mut x, mut y, mut z) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let mut add = |j: usize, f: f64, i: usize| {
+            x[j] += f * fine.x[i];
+            y[j] += f * fine.y[i];
+            z[j] += f * fine.z[i];
+        };
+        let mut j = 0;
+        for i in 0..self.grid.len() {
+            let w = self.grid.wavelength(i);
+            if w <= wavelengths[0] {
+                add(0, 1.0, i);
+            } else if w >= wavelengths[m - 1] {
+                add(m - 1, 1.0, i);
+            } else {
+                while wavelengths[j + 1] < w {
+                    j += 1;
+                }
+                let t = (w - wavelengths[j]) / (wavelengths[j + 1] - wavelengths[j]);
+                add(j, 1.0 - t, i);
+                add(j + 1, t, i);
+            }
+        }
+        Ok(TristimulusWeights { x, y, z })
+    }
+}
+
 impl Observer {
     /// The observer's colour-matching functions at 1 nm, 360..830 nm.
     pub fn cmfs(self) -> &'static Cmfs {
@@ -192,6 +378,39 @@ mod tests {
                 assert!((xyz[1] - 106.857).abs() < 0.01);
             }
         }
+    }
+
+    #[test]
+    fn weights_agree_with_direct_integration() {
+        let c = Observer::Cie1931TwoDegree.cmfs();
+        let ill = Spectrum::from_fn(c.grid(), |w| 50.0 + (w - 360.0) * 0.2);
+        let refl = Spectrum::from_fn(c.grid(), |w| 0.5 + 0.4 * (w / 40.0).sin());
+        let direct = c.xyz_reflective(&refl, &ill).unwrap();
+        let w = c.weights(&ill).unwrap();
+        let fast = w.apply(refl.values());
+        let many = w.apply_many(&[refl.values(), refl.values()].concat());
+        for k in 0..3 {
+            assert!((fast[k] - direct[k]).abs() < 1e-12);
+            assert!((many[1][k] - direct[k]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn folded_weights_equal_resample_then_integrate() {
+        let c = Observer::Cie1931TwoDegree.cmfs();
+        let ill = crate::illuminant::by_name("F2").unwrap();
+        let grid = Grid::new(380.0, 780.0, 5.0).unwrap();
+        let refl = Spectrum::from_fn(&grid, |w| 0.5 + 0.4 * (w / 30.0).sin());
+        let direct = c.xyz_reflective(&refl, &ill).unwrap();
+        let w = c.weights_for_samples(&ill, refl.wavelengths()).unwrap();
+        assert_eq!(w.len(), 81);
+        let fast = w.apply(refl.values());
+        let many = w.apply_many(refl.values());
+        for k in 0..3 {
+            assert!((fast[k] - direct[k]).abs() < 1e-12, "{fast:?} {direct:?}");
+            assert!((many[0][k] - direct[k]).abs() < 1e-12);
+        }
+        assert!(c.weights_for_samples(&ill, &[500.0, 400.0]).is_err());
     }
 
     #[test]

@@ -1,0 +1,110 @@
+"""Shared fixtures of the colour conformance suite.
+
+* ``candela_bin``: builds ``target/release/candela`` once per session
+  (``cargo build --release -q``) and returns its path. Set ``CANDELA_BIN`` to
+  test a prebuilt binary instead (no build is run then).
+* ``batch``: a function sending a list of request dicts to
+  ``candela color batch`` in ONE subprocess call and returning the list of
+  answers (each ``{"ok": ...}`` or ``{"error": "..."}``), one per request.
+* ``ok``: like ``batch`` but asserts every answer is ``{"ok": ...}`` and returns
+  the bare results.
+
+colour-science is imported with its warnings silenced (it warns about missing
+matplotlib at import and about domains/shape alignment at run time); the
+suite sets every alignment up explicitly, so those warnings carry no
+information here.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import warnings
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# Silence colour-science before anything imports it.
+warnings.filterwarnings("ignore", message=".*Matplotlib.*")
+warnings.filterwarnings("ignore", module="colour")
+import colour  # noqa: E402
+
+colour.utilities.filter_warnings(
+    colour_runtime_warnings=True, colour_usage_warnings=True, colour_warnings=True
+)
+
+
+def pytest_configure(config):
+    # Same filters inside pytest's own warning capture.
+    for line in (
+        "ignore::colour.utilities.ColourWarning",
+        "ignore:.*Matplotlib.*",
+    ):
+        config.addinivalue_line("filterwarnings", line)
+
+
+@pytest.fixture(scope="session")
+def candela_bin() -> Path:
+    """Path of the release binary, built once per test session."""
+    env_bin = os.environ.get("CANDELA_BIN")
+    if env_bin:
+        path = Path(env_bin)
+        assert path.is_file(), f"CANDELA_BIN={env_bin} does not exist"
+        return path
+    proc = subprocess.run(
+        ["cargo", "build", "--release", "-q"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    if proc.returncode != 0:
+        pytest.exit(f"cargo build --release failed:\n{proc.stderr}", returncode=2)
+    path = ROOT / "target" / "release" / "candela"
+    assert path.is_file(), f"{path} missing after cargo build"
+    return path
+
+
+def _send(bin_path: Path, requests: list[dict], timeout: float = 120.0) -> list[dict]:
+    lines = "".join(json.dumps(r, allow_nan=True) + "\n" for r in requests)
+    proc = subprocess.run(
+        [str(bin_path), "color", "batch"],
+        input=lines,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert "panicked" not in proc.stderr, f"candela panicked:\n{proc.stderr}"
+    assert proc.returncode == 0, f"candela color batch exited {proc.returncode}:\n{proc.stderr}"
+    answers = [json.loads(line) for line in proc.stdout.splitlines() if line.strip()]
+    assert len(answers) == len(requests), (
+        f"{len(requests)} requests but {len(answers)} answers; stderr:\n{proc.stderr}"
+    )
+    for a in answers:
+        assert isinstance(a, dict) and len(a) == 1 and ("ok" in a or "error" in a), a
+    return answers
+
+
+@pytest.fixture(scope="session")
+def batch(candela_bin):
+    """``batch(requests) -> answers``: one subprocess call for the whole list."""
+
+    def run(requests: list[dict]) -> list[dict]:
+        return _send(candela_bin, requests)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def ok(batch):
+    """``ok(requests) -> results``: like ``batch`` but every answer must be ok."""
+
+    def run(requests: list[dict]) -> list:
+        answers = batch(requests)
+        bad = [(r, a) for r, a in zip(requests, answers) if "ok" not in a]
+        assert not bad, f"{len(bad)} requests failed, first: {str(bad[0])[:600]}"
+        return [a["ok"] for a in answers]
+
+    return run
