@@ -241,35 +241,12 @@ fn convert(a: ConvertArgs) -> Result<()> {
     Ok(())
 }
 
-/// Read a two-column CSV spectrum.
+/// Read a two-column spectrum file (see `candela_color::spectrum_csv`).
 pub fn read_spectrum_csv(path: &std::path::Path) -> Result<Spectrum> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut wl = Vec::new();
-    let mut vals = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let mut fields = line.split([',', ' ', '\t', ';']).filter(|f| !f.is_empty());
-        let (Some(a), Some(b)) = (fields.next(), fields.next()) else {
-            bail!(
-                "{}:{}: expected 'wavelength,value', got '{line}'",
-                path.display(),
-                i + 1
-            );
-        };
-        match (a.parse::<f64>(), b.parse::<f64>()) {
-            (Ok(w), Ok(v)) => {
-                wl.push(w);
-                vals.push(v);
-            }
-            _ if wl.is_empty() => continue, // header line
-            _ => bail!("{}:{}: not numbers: '{line}'", path.display(), i + 1),
-        }
-    }
-    Spectrum::new(wl, vals).with_context(|| format!("{}: invalid spectrum", path.display()))
+    candela_color::spectrum_csv::parse_spectrum_text(&text)
+        .with_context(|| format!("{}: invalid spectrum", path.display()))
 }
 
 fn spectrum(a: SpectrumArgs) -> Result<()> {

@@ -126,4 +126,11 @@ mod tests {
         assert!(Table::parse("t", "wl,a\n400,1,2\n").is_err());
         assert!(Table::parse("t", "# only comments\n").is_err());
     }
+
+    proptest::proptest! {
+        #[test]
+        fn table_parser_never_panics(text in "\\PC{0,300}") {
+            let _ = Table::parse("fuzz", &text);
+        }
+    }
 }

@@ -25,6 +25,7 @@ pub mod photometry;
 pub mod prefilter;
 pub mod rgb_space;
 pub mod spectrum;
+pub mod spectrum_csv;
 pub mod transfer;
 
 pub use adaptation::Cat;
