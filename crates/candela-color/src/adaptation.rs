@@ -82,11 +82,7 @@ impl Cat {
 
     /// Parse a transform name (case and punctuation insensitive).
     pub fn from_name(name: &str) -> Result<Cat> {
-        let n: String = name
-            .chars()
-            .filter(|c| c.is_ascii_alphanumeric())
-            .collect::<String>()
-            .to_ascii_lowercase();
+        let n = crate::error::name_key(name);
         Ok(match n.as_str() {
             "sharp" => Cat::Sharp,
             "bradford" => Cat::Bradford,

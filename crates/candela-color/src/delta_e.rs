@@ -20,11 +20,7 @@ pub enum DeltaE {
 impl DeltaE {
     /// Parse `76`, `94`, `94t`/`94-textiles`, `2000`/`00`.
     pub fn from_name(name: &str) -> Result<DeltaE> {
-        let n: String = name
-            .chars()
-            .filter(|c| c.is_ascii_alphanumeric())
-            .collect::<String>()
-            .to_ascii_lowercase();
+        let n = crate::error::name_key(name);
         Ok(match n.trim_start_matches("cie").trim_start_matches("de") {
             "76" | "1976" => DeltaE::Cie76,
             "94" | "1994" => DeltaE::Cie94,

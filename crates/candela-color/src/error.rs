@@ -62,3 +62,12 @@ pub(crate) fn finite(what: &str, value: f64) -> Result<f64> {
         })
     }
 }
+
+/// The lookup key of a user-typed name: lower case, letters and digits only, so
+/// "Rec.2020", "rec2020" and "REC-2020" all match.
+pub(crate) fn name_key(name: &str) -> String {
+    name.chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .map(|c| c.to_ascii_lowercase())
+        .collect()
+}

@@ -181,11 +181,7 @@ impl RgbSpace {
 
     /// Look a space up by name (case insensitive, with the aliases of [`RgbSpace::NAMES`]).
     pub fn by_name(name: &str) -> Result<RgbSpace> {
-        let n: String = name
-            .chars()
-            .filter(|c| c.is_ascii_alphanumeric())
-            .collect::<String>()
-            .to_ascii_lowercase();
+        let n = crate::error::name_key(name);
         Ok(match n.as_str() {
             "radiance" | "rad" | "std" | "radiancestd" => Self::radiance(),
             "srgb" | "rec709" | "bt709" => Self::srgb(),
