@@ -1,0 +1,10 @@
+//! HDR images for Candela: one [`Image`] model with colorimetry, photometric scale,
+//! exposure, view and provenance, and readers and writers for the HDR formats of the
+//! seed's "Image Representation" notes.
+
+pub mod error;
+pub mod image;
+pub mod radiance;
+
+pub use error::{ErrorKind, ImageError, Position, Result};
+pub use image::{Channels, Colorimetry, Image, MAX_DIMENSION, MAX_PIXELS};

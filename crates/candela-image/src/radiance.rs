@@ -1,0 +1,874 @@
+//! Radiance RGBE and XYZE pictures (`.hdr`, `.pic`): header, resolution string in all
+//! eight orientations, flat / old run-length / new per-component run-length scanlines.
+//!
+//! Written here rather than with a crate: the format is the project's own subject (seed
+//! course notes "Image Representation"), and we need Radiance's exact behaviour: its
+//! rounding of mantissas, its RLE choices (so files match byte for byte), and every
+//! header line kept as provenance.
+
+use rayon::prelude::*;
+
+use crate::error::{ErrorKind, ImageError, Position, Result};
+use crate::image::{check_dimensions, Channels, Colorimetry, Image, RADIANCE_SCALE};
+
+/// Shortest scanline Radiance run-length encodes.
+const MIN_RLE_WIDTH: usize = 8;
+/// Longest scanline Radiance run-length encodes.
+const MAX_RLE_WIDTH: usize = 0x7fff;
+/// Shortest run worth a run code.
+const MIN_RUN: usize = 4;
+/// Largest header accepted, bytes.
+const MAX_HEADER_BYTES: usize = 1 << 20;
+
+/// The pixel encoding of a Radiance picture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PixelFormat {
+    /// `32-bit_rle_rgbe`.
+    Rgbe,
+    /// `32-bit_rle_xyze`.
+    Xyze,
+}
+
+/// How scanlines were (or are to be) stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Encoding {
+    /// Raw 4-byte pixels.
+    Flat,
+    /// Repeat-pixel markers (1, 1, 1, n) of old Radiance files.
+    OldRle,
+    /// Per-component adaptive run-length (Radiance 2.0 and later).
+    NewRle,
+}
+
+/// One of the eight resolution-string orientations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Orientation {
+    /// Scanlines run along X (columns are scanlines) instead of Y.
+    pub x_major: bool,
+    /// The major axis counts upward (+).
+    pub major_positive: bool,
+    /// The minor axis counts upward (+).
+    pub minor_positive: bool,
+}
+
+impl Orientation {
+    /// The standard `-Y N +X M`: top row first, left to right.
+    pub const STANDARD: Orientation = Orientation {
+        x_major: false,
+        major_positive: false,
+        minor_positive: true,
+    };
+
+    /// The resolution line for an image of `width` x `height`.
+    pub fn resolution_line(&self, width: u32, height: u32) -> String {
+        let sign = |p: bool| if p { '+' } else { '-' };
+        if self.x_major {
+            format!(
+                "{}X {} {}Y {}",
+                sign(self.major_positive),
+                width,
+                sign(self.minor_positive),
+                height
+            )
+        } else {
+            format!(
+                "{}Y {} {}X {}",
+                sign(self.major_positive),
+                height,
+                sign(self.minor_positive),
+                width
+            )
+        }
+    }
+
+    /// Top-down (x, y) of position `i` in file scanline `s`.
+    fn pixel(&self, s: usize, i: usize, width: usize, height: usize) -> (usize, usize) {
+        if self.x_major {
+            let x = if self.major_positive {
+                s
+            } else {
+                width - 1 - s
+            };
+            let y = if self.minor_positive {
+                height - 1 - i
+            } else {
+                i
+            };
+            (x, y)
+        } else {
+            let y = if self.major_positive {
+                height - 1 - s
+            } else {
+                s
+            };
+            let x = if self.minor_positive {
+                i
+            } else {
+                width - 1 - i
+            };
+            (x, y)
+        }
+    }
+}
+
+/// What a Radiance header said, beyond the pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RadianceInfo {
+    /// RGBE or XYZE.
+    pub format: PixelFormat,
+    /// How the scanlines were stored (the first scanline's encoding).
+    pub encoding: Encoding,
+    /// Resolution-string orientation.
+    pub orientation: Orientation,
+    /// The magic line (`#?RADIANCE`, `#?RGBE`, ...).
+    pub magic: String,
+    /// Product of COLORCORR lines (per channel), 1 when absent.
+    pub colorcorr: [f64; 3],
+}
+
+/// Parse `text` as a sequence of numbers, or None.
+fn numbers(text: &str) -> Option<Vec<f64>> {
+    text.split_whitespace()
+        .map(|t| t.parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect()
+}
+
+/// RGBE bytes of a colour, as Radiance's `setcolr` makes them (truncated mantissas,
+/// negative components 0; values past the exponent range saturate).
+#[inline]
+pub fn float_to_rgbe(c: [f32; 3]) -> [u8; 4] {
+    let clean = |v: f32| {
+        if v.is_nan() || v <= 0.0 {
+            0.0
+        } else {
+            v.min(f32::MAX) as f64
+        }
+    };
+    let (r, g, b) = (clean(c[0]), clean(c[1]), clean(c[2]));
+    let d = r.max(g).max(b);
+    if d <= 1e-32 {
+        return [0, 0, 0, 0];
+    }
+    let (mant, e) = frexp(d);
+    let k = mant * 256.0 / d;
+    let exp = e + 128;
+    if exp > 255 {
+        return [255, 255, 255, 255];
+    }
+    if exp < 1 {
+        return [0, 0, 0, 0];
+    }
+    [(r * k) as u8, (g * k) as u8, (b * k) as u8, exp as u8]
+}
+
+/// frexp for positive finite normal or subnormal doubles: d = m · 2^e, m in [0.5, 1).
+fn frexp(d: f64) -> (f64, i32) {
+    let bits = d.to_bits();
+    let exp_bits = ((bits >> 52) & 0x7ff) as i32;
+    if exp_bits == 0 {
+        let (m, e) = frexp(d * 2f64.powi(64));
+        return (m, e - 64);
+    }
+    let e = exp_bits - 1022;
+    let m = f64::from_bits((bits & !(0x7ff << 52)) | (1022u64 << 52));
+    (m, e)
+}
+
+/// The colour of RGBE bytes, as Radiance's `colr_color` gives it: (m + 0.5) · 2^(e-136).
+#[inline]
+pub fn rgbe_to_float(p: [u8; 4]) -> [f32; 3] {
+    if p[3] == 0 {
+        return [0.0; 3];
+    }
+    let f = 2f64.powi(p[3] as i32 - 136);
+    [
+        ((p[0] as f64 + 0.5) * f) as f32,
+        ((p[1] as f64 + 0.5) * f) as f32,
+        ((p[2] as f64 + 0.5) * f) as f32,
+    ]
+}
+
+/// A cursor over the file bytes that reports offsets in errors.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn byte(&mut self, what: &str) -> Result<u8> {
+        let b = *self
+            .bytes
+            .get(self.pos)
+            .ok_or_else(|| ImageError::truncated(what, self.pos as u64))?;
+        self.pos += 1;
+        Ok(b)
+    }
+
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        if self.bytes.len() - self.pos < n {
+            return Err(ImageError::truncated(what, self.bytes.len() as u64));
+        }
+        let s = &self.bytes[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+
+    fn line(&mut self, what: &str) -> Result<&'a str> {
+        let rest = &self.bytes[self.pos..];
+        let end = rest
+            .iter()
+            .position(|&b| b == b'\n')
+            .ok_or_else(|| ImageError::truncated(what, self.bytes.len() as u64))?;
+        let text = std::str::from_utf8(&rest[..end]).map_err(|_| {
+            ImageError::malformed(
+                format!("{what} is not text"),
+                Position::Byte(self.pos as u64),
+            )
+        })?;
+        self.pos += end + 1;
+        Ok(text.trim_end_matches('\r'))
+    }
+}
+
+/// Whether `bytes` start like a Radiance picture.
+pub fn sniff(bytes: &[u8]) -> bool {
+    bytes.starts_with(b"#?")
+}
+
+/// Parse the resolution string.
+fn parse_resolution(line: &str, position: Position) -> Result<(Orientation, u32, u32)> {
+    let bad = || ImageError::malformed(format!("bad resolution string '{line}'"), position.clone());
+    let t: Vec<&str> = line.split_whitespace().collect();
+    if t.len() != 4 {
+        return Err(bad());
+    }
+    let axis = |s: &str| -> Option<(bool, char)> {
+        let mut c = s.chars();
+        let sign = match c.next()? {
+            '+' => true,
+            '-' => false,
+            _ => return None,
+        };
+        let a = c.next()?;
+        (c.next().is_none() && (a == 'X' || a == 'Y')).then_some((sign, a))
+    };
+    let (major_positive, major) = axis(t[0]).ok_or_else(bad)?;
+    let (minor_positive, minor) = axis(t[2]).ok_or_else(bad)?;
+    if major == minor {
+        return Err(bad());
+    }
+    let n_major: u64 = t[1].parse().map_err(|_| bad())?;
+    let n_minor: u64 = t[3].parse().map_err(|_| bad())?;
+    let x_major = major == 'X';
+    let (w, h) = if x_major {
+        (n_major, n_minor)
+    } else {
+        (n_minor, n_major)
+    };
+    check_dimensions(w, h, position)?;
+    Ok((
+        Orientation {
+            x_major,
+            major_positive,
+            minor_positive,
+        },
+        w as u32,
+        h as u32,
+    ))
+}
+
+/// Decode one scanline of `n` pixels into `out` (4 bytes per pixel); returns the
+/// encoding it used.
+fn read_scanline(c: &mut Cursor, n: usize, out: &mut [u8], s: usize) -> Result<Encoding> {
+    let start = c.pos;
+    let head = c.bytes.get(c.pos..c.pos + 4);
+    if let Some(&[2, 2, hi, lo]) = head {
+        if (MIN_RLE_WIDTH..=MAX_RLE_WIDTH).contains(&n) && hi & 0x80 == 0 {
+            let len = ((hi as usize) << 8) | lo as usize;
+            if len != n {
+                return Err(ImageError::malformed(
+                    format!("run-length scanline of {len} pixels in a {n}-pixel picture"),
+                    Position::Scanline(s),
+                ));
+            }
+            c.pos += 4;
+            for comp in 0..4 {
+                let mut i = 0;
+                while i < n {
+                    let code = c.byte("a run-length scanline")? as usize;
+                    if code > 128 {
+                        let run = code - 128;
+                        let v = c.byte("a run-length scanline")?;
+                        if i + run > n {
+                            return Err(ImageError::malformed(
+                                format!("run of {run} goes past the end of the scanline (component {comp}, pixel {i})"),
+                                Position::Byte(c.pos as u64 - 2),
+                            ));
+                        }
+                        for k in i..i + run {
+                            out[4 * k + comp] = v;
+                        }
+                        i += run;
+                    } else {
+                        if code == 0 || i + code > n {
+                            return Err(ImageError::malformed(
+                                format!(
+                                    "bad literal count {code} at pixel {i} of component {comp}"
+                                ),
+                                Position::Byte(c.pos as u64 - 1),
+                            ));
+                        }
+                        let lit = c.take(code, "a run-length scanline")?;
+                        for (k, &v) in lit.iter().enumerate() {
+                            out[4 * (i + k) + comp] = v;
+                        }
+                        i += code;
+                    }
+                }
+            }
+            return Ok(Encoding::NewRle);
+        }
+    }
+    // Flat pixels, possibly with old-style repeat markers.
+    let mut encoding = Encoding::Flat;
+    let mut i = 0;
+    let mut shift = 0u32;
+    while i < n {
+        let p = c.take(4, "a scanline")?;
+        if p[0] == 1 && p[1] == 1 && p[2] == 1 {
+            if i == 0 {
+                return Err(ImageError::malformed(
+                    "repeat marker with no pixel before it",
+                    Position::Byte(c.pos as u64 - 4),
+                ));
+            }
+            encoding = Encoding::OldRle;
+            let count = (p[3] as usize)
+                .checked_shl(shift)
+                .filter(|_| shift < 32)
+                .unwrap_or(usize::MAX);
+            if count > n - i {
+                return Err(ImageError::malformed(
+                    format!("repeat of {count} pixels goes past the end of the scanline"),
+                    Position::Byte(c.pos as u64 - 4),
+                ));
+            }
+            let prev = [
+                out[4 * (i - 1)],
+                out[4 * (i - 1) + 1],
+                out[4 * (i - 1) + 2],
+                out[4 * (i - 1) + 3],
+            ];
+            for k in i..i + count {
+                out[4 * k..4 * k + 4].copy_from_slice(&prev);
+            }
+            i += count;
+            shift += 8;
+        } else {
+            out[4 * i..4 * i + 4].copy_from_slice(p);
+            i += 1;
+            shift = 0;
+        }
+    }
+    let _ = start;
+    Ok(encoding)
+}
+
+/// Read a Radiance picture from bytes.
+pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
+    if !sniff(bytes) {
+        return Err(ImageError::new(
+            ErrorKind::BadMagic,
+            "not a Radiance picture (no '#?' magic line)",
+            Position::Byte(0),
+        ));
+    }
+    let mut c = Cursor { bytes, pos: 0 };
+    let magic = c.line("the magic line")?.to_string();
+    let mut format = None;
+    let mut exposure = 1.0f64;
+    let mut colorcorr = [1.0f64; 3];
+    let mut colorimetry = Colorimetry::radiance();
+    let mut primaries_given = false;
+    let mut pixel_aspect = 1.0f64;
+    let mut view: Option<String> = None;
+    let mut header = Vec::new();
+    let mut line_no = 1;
+    loop {
+        if c.pos > MAX_HEADER_BYTES {
+            return Err(ImageError::malformed(
+                "header longer than 1 MiB",
+                Position::Line(line_no),
+            ));
+        }
+        let line = c.line("the header")?;
+        line_no += 1;
+        if line.is_empty() {
+            break;
+        }
+        let bad = |what: &str| {
+            ImageError::malformed(format!("bad {what} line '{line}'"), Position::Line(line_no))
+        };
+        if let Some(v) = line.strip_prefix("FORMAT=") {
+            format = Some(match v.trim() {
+                "32-bit_rle_rgbe" => PixelFormat::Rgbe,
+                "32-bit_rle_xyze" => PixelFormat::Xyze,
+                other => {
+                    return Err(ImageError::new(
+                        ErrorKind::Unsupported,
+                        format!(
+                            "pixel format '{other}' (only 32-bit_rle_rgbe and 32-bit_rle_xyze)"
+                        ),
+                        Position::Line(line_no),
+                    ))
+                }
+            });
+        } else if let Some(v) = line.strip_prefix("EXPOSURE=") {
+            let n = numbers(v)
+                .filter(|n| n.len() == 1 && n[0] > 0.0)
+                .ok_or_else(|| bad("EXPOSURE"))?;
+            exposure *= n[0];
+        } else if let Some(v) = line.strip_prefix("COLORCORR=") {
+            let n = numbers(v)
+                .filter(|n| n.len() == 3 && n.iter().all(|&x| x > 0.0))
+                .ok_or_else(|| bad("COLORCORR"))?;
+            for k in 0..3 {
+                colorcorr[k] *= n[k];
+            }
+            header.push(line.to_string());
+        } else if let Some(v) = line.strip_prefix("PRIMARIES=") {
+            let n = numbers(v)
+                .filter(|n| n.len() == 8)
+                .ok_or_else(|| bad("PRIMARIES"))?;
+            colorimetry = Colorimetry::Rgb {
+                primaries: [[n[0], n[1]], [n[2], n[3]], [n[4], n[5]]],
+                white: [n[6], n[7]],
+            };
+            colorimetry.to_xyz_matrix().map_err(|_| bad("PRIMARIES"))?;
+            primaries_given = true;
+        } else if let Some(v) = line.strip_prefix("PIXASPECT=") {
+            let n = numbers(v)
+                .filter(|n| n.len() == 1 && n[0] > 0.0)
+                .ok_or_else(|| bad("PIXASPECT"))?;
+            pixel_aspect *= n[0];
+        } else if let Some(v) = line.strip_prefix("VIEW=") {
+            let v = v.trim();
+            view = Some(match view {
+                Some(old) => format!("{old} {v}"),
+                None => v.to_string(),
+            });
+        } else {
+            header.push(line.to_string());
+        }
+    }
+    let format = format.unwrap_or(PixelFormat::Rgbe);
+    if format == PixelFormat::Xyze {
+        if primaries_given {
+            header.push("# PRIMARIES ignored in an XYZE picture".into());
+        }
+        colorimetry = Colorimetry::Xyz;
+    }
+    let res_pos = Position::Byte(c.pos as u64);
+    let res_line = c.line("the resolution string")?;
+    let (orientation, width, height) = parse_resolution(res_line, res_pos)?;
+    let (w, h) = (width as usize, height as usize);
+    let (n_scan, n_len) = if orientation.x_major { (w, h) } else { (h, w) };
+
+    // Decode scanlines sequentially into RGBE bytes (runs make offsets unknown until read).
+    let mut raw = vec![0u8; w * h * 4];
+    let mut encoding = None;
+    for (s, line) in raw.chunks_exact_mut(n_len * 4).enumerate() {
+        let e = read_scanline(&mut c, n_len, line, s).map_err(|e| match e.position {
+            Position::None => ImageError {
+                position: Position::Scanline(s),
+                ..e
+            },
+            _ => e,
+        })?;
+        encoding.get_or_insert(e);
+    }
+    debug_assert_eq!(raw.len(), n_scan * n_len * 4);
+
+    // Convert to floats in parallel, placing pixels in top-down order.
+    let mut data = vec![0f32; w * h * 3];
+    if orientation == Orientation::STANDARD {
+        data.par_chunks_mut(w * 3)
+            .zip(raw.par_chunks(w * 4))
+            .for_each(|(row, src)| {
+                for (d, p) in row.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
+                    d.copy_from_slice(&rgbe_to_float([p[0], p[1], p[2], p[3]]));
+                }
+            });
+    } else {
+        data.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+            for x in 0..w {
+                // Find the file position of top-down (x, y).
+                let (s, i) = file_position(&orientation, x, y, w, h);
+                let p = &raw[(s * n_len + i) * 4..(s * n_len + i) * 4 + 4];
+                row[3 * x..3 * x + 3].copy_from_slice(&rgbe_to_float([p[0], p[1], p[2], p[3]]));
+            }
+        });
+    }
+    let mut img = Image::from_data(width, height, Channels::Rgb, data)?;
+    img.colorimetry = colorimetry;
+    img.photometric_scale = RADIANCE_SCALE;
+    img.exposure = exposure;
+    img.view = view;
+    img.pixel_aspect = pixel_aspect;
+    img.header = header;
+    Ok((
+        img,
+        RadianceInfo {
+            format,
+            encoding: encoding.unwrap_or(Encoding::Flat),
+            orientation,
+            magic,
+            colorcorr,
+        },
+    ))
+}
+
+/// File scanline and position of top-down pixel (x, y): the inverse of `Orientation::pixel`.
+fn file_position(o: &Orientation, x: usize, y: usize, w: usize, h: usize) -> (usize, usize) {
+    if o.x_major {
+        let s = if o.major_positive { x } else { w - 1 - x };
+        let i = if o.minor_positive { h - 1 - y } else { y };
+        (s, i)
+    } else {
+        let s = if o.major_positive { h - 1 - y } else { y };
+        let i = if o.minor_positive { x } else { w - 1 - x };
+        (s, i)
+    }
+}
+
+/// Options for writing a Radiance picture.
+#[derive(Debug, Clone)]
+pub struct WriteOptions {
+    /// Scanline storage (new RLE by default, as Radiance writes).
+    pub encoding: Encoding,
+    /// Orientation of the resolution string.
+    pub orientation: Orientation,
+    /// SOFTWARE= value.
+    pub software: String,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions {
+            encoding: Encoding::NewRle,
+            orientation: Orientation::STANDARD,
+            software: format!("candela {}", env!("CARGO_PKG_VERSION")),
+        }
+    }
+}
+
+/// Append one component of a scanline in Radiance's adaptive run-length code: runs of
+/// at least four equal bytes become run codes (up to 127), everything between them
+/// literal blocks of up to 128; a short run of 2 or 3 right before a long one is also
+/// coded as a run, exactly as Radiance's `fwritecolrs` chooses.
+fn rle_component(bytes: &[u8], out: &mut Vec<u8>) {
+    let n = bytes.len();
+    let mut j = 0;
+    while j < n {
+        // Find the next run of at least MIN_RUN starting at or after j.
+        let mut beg = j;
+        let mut cnt = 0;
+        while beg < n {
+            cnt = 1;
+            while cnt < 127 && beg + cnt < n && bytes[beg + cnt] == bytes[beg] {
+                cnt += 1;
+            }
+            if cnt >= MIN_RUN {
+                break;
+            }
+            beg += cnt;
+        }
+        // A short run of identical bytes filling all of j..beg is sent as a run.
+        if beg - j > 1 && beg - j < MIN_RUN && bytes[j + 1..beg].iter().all(|&b| b == bytes[j]) {
+            out.push((128 + beg - j) as u8);
+            out.push(bytes[j]);
+            j = beg;
+        }
+        while j < beg {
+            let c = (beg - j).min(128);
+            out.push(c as u8);
+            out.extend_from_slice(&bytes[j..j + c]);
+            j += c;
+        }
+        if cnt >= MIN_RUN && beg < n {
+            out.push((128 + cnt) as u8);
+            out.push(bytes[beg]);
+            j = beg + cnt;
+        } else {
+            j = beg;
+        }
+    }
+}
+
+/// Encode one scanline of RGBE pixels.
+fn encode_scanline(pixels: &[[u8; 4]], encoding: Encoding, out: &mut Vec<u8>) {
+    let n = pixels.len();
+    if encoding != Encoding::NewRle || !(MIN_RLE_WIDTH..=MAX_RLE_WIDTH).contains(&n) {
+        if encoding == Encoding::OldRle {
+            encode_old_rle(pixels, out);
+        } else {
+            for p in pixels {
+                out.extend_from_slice(p);
+            }
+        }
+        return;
+    }
+    out.extend_from_slice(&[2, 2, (n >> 8) as u8, (n & 0xff) as u8]);
+    let mut comp = vec![0u8; n];
+    for k in 0..4 {
+        for (c, p) in comp.iter_mut().zip(pixels) {
+            *c = p[k];
+        }
+        rle_component(&comp, out);
+    }
+}
+
+/// Old-style repeat markers for runs of identical pixels (for writing test files).
+fn encode_old_rle(pixels: &[[u8; 4]], out: &mut Vec<u8>) {
+    let mut i = 0;
+    while i < pixels.len() {
+        out.extend_from_slice(&pixels[i]);
+        let mut run = 0;
+        while i + 1 + run < pixels.len() && pixels[i + 1 + run] == pixels[i] && run < 255 {
+            run += 1;
+        }
+        if run >= 2 && pixels[i][..3] != [1, 1, 1] {
+            out.extend_from_slice(&[1, 1, 1, run as u8]);
+            i += 1 + run;
+        } else {
+            i += 1;
+        }
+    }
+}
+
+/// Encode an image as a Radiance picture. XYZ images are written as XYZE, RGB images
+/// as RGBE (with PRIMARIES when not the Radiance standard), grey as equal RGB. Alpha
+/// is not representable and is dropped.
+pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
+    let format = match img.colorimetry {
+        Colorimetry::Xyz => PixelFormat::Xyze,
+        Colorimetry::Rgb { .. } => PixelFormat::Rgbe,
+    };
+    let mut out = Vec::with_capacity(img.width() as usize * img.height() as usize * 3 + 512);
+    out.extend_from_slice(b"#?RADIANCE\n");
+    for line in &img.header {
+        if line.contains('\n') || line.is_empty() {
+            continue;
+        }
+        out.extend_from_slice(line.as_bytes());
+        out.push(b'\n');
+    }
+    if !options.software.is_empty() {
+        out.extend_from_slice(format!("SOFTWARE={}\n", options.software).as_bytes());
+    }
+    if let Colorimetry::Rgb {
+        primaries: p,
+        white: w,
+    } = img.colorimetry
+    {
+        if !img.colorimetry.approx_eq(&Colorimetry::radiance()) {
+            out.extend_from_slice(
+                format!(
+                    "PRIMARIES= {:.4} {:.4} {:.4} {:.4} {:.4} {:.4} {:.4} {:.4}\n",
+                    p[0][0], p[0][1], p[1][0], p[1][1], p[2][0], p[2][1], w[0], w[1]
+                )
+                .as_bytes(),
+            );
+        }
+    }
+    if img.exposure != 1.0 {
+        out.extend_from_slice(format!("EXPOSURE={:e}\n", img.exposure).as_bytes());
+    }
+    if img.pixel_aspect != 1.0 {
+        out.extend_from_slice(format!("PIXASPECT={}\n", img.pixel_aspect).as_bytes());
+    }
+    if let Some(v) = &img.view {
+        out.extend_from_slice(format!("VIEW= {v}\n").as_bytes());
+    }
+    out.extend_from_slice(match format {
+        PixelFormat::Rgbe => b"FORMAT=32-bit_rle_rgbe\n\n".as_slice(),
+        PixelFormat::Xyze => b"FORMAT=32-bit_rle_xyze\n\n".as_slice(),
+    });
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let o = options.orientation;
+    out.extend_from_slice(o.resolution_line(img.width(), img.height()).as_bytes());
+    out.push(b'\n');
+    let (n_scan, n_len) = if o.x_major { (w, h) } else { (h, w) };
+    let scanlines: Vec<Vec<u8>> = (0..n_scan)
+        .into_par_iter()
+        .map(|s| {
+            let pixels: Vec<[u8; 4]> = (0..n_len)
+                .map(|i| {
+                    let (x, y) = o.pixel(s, i, w, h);
+                    float_to_rgbe(img.rgb(x as u32, y as u32))
+                })
+                .collect();
+            let mut buf = Vec::with_capacity(n_len * 4);
+            encode_scanline(&pixels, options.encoding, &mut buf);
+            buf
+        })
+        .collect();
+    for s in scanlines {
+        out.extend_from_slice(&s);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn test_image(w: u32, h: u32) -> Image {
+        let mut data = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                // Runs, ramps and a wide exponent range.
+                let v = if x < w / 3 {
+                    0.5
+                } else {
+                    (x as f32 + 1.0) * 10f32.powi((y % 7) as i32 - 3)
+                };
+                data.extend_from_slice(&[v, v * 0.5, if y % 2 == 0 { v } else { 0.0 }]);
+            }
+        }
+        Image::from_data(w, h, Channels::Rgb, data).unwrap()
+    }
+
+    #[test]
+    fn rgbe_conversion_matches_radiance_rules() {
+        assert_eq!(float_to_rgbe([1.0, 0.5, 0.25]), [128, 64, 32, 129]);
+        assert_eq!(float_to_rgbe([0.0, 0.0, 0.0]), [0, 0, 0, 0]);
+        assert_eq!(float_to_rgbe([-1.0, 1.0, f32::NAN]), [0, 128, 0, 129]);
+        assert_eq!(
+            rgbe_to_float([128, 64, 32, 129]),
+            [1.003_906_3, 0.503_906_25, 0.253_906_25]
+        );
+        // Decoding then encoding is the identity on canonical pixels.
+        for p in [[200u8, 13, 0, 140], [255, 255, 255, 200], [128, 1, 77, 100]] {
+            assert_eq!(float_to_rgbe(rgbe_to_float(p)), p);
+        }
+        assert_eq!(frexp(1.0), (0.5, 1));
+        assert_eq!(frexp(3.0), (0.75, 2));
+        let (m, e) = frexp(1e-310);
+        assert!((0.5..1.0).contains(&m) && e == -1029, "{m} {e}");
+    }
+
+    #[test]
+    fn round_trip_all_encodings_and_orientations() {
+        let img = test_image(37, 11);
+        for encoding in [Encoding::Flat, Encoding::OldRle, Encoding::NewRle] {
+            for bits in 0..8 {
+                let o = Orientation {
+                    x_major: bits & 1 != 0,
+                    major_positive: bits & 2 != 0,
+                    minor_positive: bits & 4 != 0,
+                };
+                let opts = WriteOptions {
+                    encoding,
+                    orientation: o,
+                    ..Default::default()
+                };
+                let bytes = encode(&img, &opts).unwrap();
+                let (back, info) = decode(&bytes).unwrap();
+                assert_eq!(info.orientation, o);
+                assert_eq!((back.width(), back.height()), (37, 11));
+                for y in 0..11 {
+                    for x in 0..37 {
+                        let want = rgbe_to_float(float_to_rgbe(img.rgb(x, y)));
+                        assert_eq!(back.rgb(x, y), want, "{encoding:?} {o:?} ({x},{y})");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn header_fields_survive() {
+        let mut img = test_image(8, 2);
+        img.exposure = 2.5;
+        img.pixel_aspect = 1.25;
+        img.view = Some("-vtv -vp 0 0 1 -vd 0 1 0 -vh 45 -vv 30".into());
+        img.header = vec!["rpict -ab 2 scene.oct".into()];
+        img.colorimetry = Colorimetry::srgb();
+        let (back, _) = decode(&encode(&img, &WriteOptions::default()).unwrap()).unwrap();
+        assert_eq!(back.exposure, 2.5);
+        assert_eq!(back.pixel_aspect, 1.25);
+        assert_eq!(back.view, img.view);
+        assert!(back.colorimetry.approx_eq(&Colorimetry::srgb()));
+        assert_eq!(back.header[0], "rpict -ab 2 scene.oct");
+        img.colorimetry = Colorimetry::Xyz;
+        let bytes = encode(&img, &WriteOptions::default()).unwrap();
+        assert!(String::from_utf8_lossy(&bytes).contains("FORMAT=32-bit_rle_xyze"));
+        assert_eq!(decode(&bytes).unwrap().0.colorimetry, Colorimetry::Xyz);
+    }
+
+    #[test]
+    fn exposure_lines_multiply() {
+        let mut bytes =
+            b"#?RADIANCE\nEXPOSURE=2\nEXPOSURE= 3\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 1\n".to_vec();
+        bytes.extend_from_slice(&[128, 128, 128, 129]);
+        let (img, _) = decode(&bytes).unwrap();
+        assert_eq!(img.exposure, 6.0);
+    }
+
+    #[test]
+    fn rle_runs_are_coded_like_radiance() {
+        let mut out = Vec::new();
+        rle_component(&[5, 5, 5, 5, 5, 1, 2, 3, 3, 9], &mut out);
+        assert_eq!(out, vec![133, 5, 5, 1, 2, 3, 3, 9]);
+        out.clear();
+        // A short run (2) right before a long run is sent as a run.
+        rle_component(&[7, 7, 4, 4, 4, 4], &mut out);
+        assert_eq!(out, vec![130, 7, 132, 4]);
+        out.clear();
+        rle_component(&[1; 300], &mut out);
+        assert_eq!(out, vec![255, 1, 255, 1, 174, 1]);
+    }
+
+    #[test]
+    fn hostile_inputs_are_errors() {
+        let good = encode(&test_image(20, 5), &WriteOptions::default()).unwrap();
+        assert_eq!(decode(b"P6\n").unwrap_err().kind, ErrorKind::BadMagic);
+        for cut in [5, 30, good.len() - 1, good.len() - 20] {
+            assert!(decode(&good[..cut]).is_err(), "cut at {cut}");
+        }
+        let huge = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 100000000 +X 100000000\n";
+        assert_eq!(decode(huge).unwrap_err().kind, ErrorKind::BadDimensions);
+        let zero = b"#?RADIANCE\n\n-Y 0 +X 5\n";
+        assert_eq!(decode(zero).unwrap_err().kind, ErrorKind::BadDimensions);
+        let bad_res = b"#?RADIANCE\n\n-Y 5 -Y 5\n";
+        assert_eq!(decode(bad_res).unwrap_err().kind, ErrorKind::Malformed);
+        // A run past the end of the scanline.
+        let mut runaway = b"#?RADIANCE\n\n-Y 1 +X 8\n".to_vec();
+        runaway.extend_from_slice(&[2, 2, 0, 8, 200, 1]);
+        let e = decode(&runaway).unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Malformed);
+        assert!(e.to_string().contains("past the end"), "{e}");
+        let bad_exposure = b"#?RADIANCE\nEXPOSURE=abc\n\n-Y 1 +X 1\n\0\0\0\0";
+        assert!(decode(bad_exposure)
+            .unwrap_err()
+            .to_string()
+            .contains("header line 2"));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn mutated_files_never_panic(seed in 0u64..u64::MAX, flips in 1usize..20) {
+            let good = encode(&test_image(23, 4), &WriteOptions::default()).unwrap();
+            let mut bytes = good.clone();
+            let mut s = seed;
+            for _ in 0..flips {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let i = (s >> 33) as usize % bytes.len();
+                bytes[i] = (s >> 17) as u8;
+            }
+            let _ = decode(&bytes);
+            let _ = decode(&bytes[..(seed as usize) % bytes.len()]);
+        }
+    }
+}
