@@ -1,13 +1,16 @@
 """Shared fixtures of the colour conformance suite.
 
 * ``candela_bin``: builds ``target/release/candela`` once per session
-  (``cargo build --release -q``) and returns its path. Set ``CANDELA_BIN`` to
+  (``cargo build --release -q -p candela-cli --bin candela``) and returns its path. Set ``CANDELA_BIN`` to
   test a prebuilt binary instead (no build is run then).
 * ``batch``: a function sending a list of request dicts to
   ``candela color batch`` in ONE subprocess call and returning the list of
   answers (each ``{"ok": ...}`` or ``{"error": "..."}``), one per request.
 * ``ok``: like ``batch`` but asserts every answer is ``{"ok": ...}`` and returns
   the bare results.
+* ``record``: ``record(name, max_rel, max_abs, tol_used, n, rtol, atol)`` notes the
+  worst agreement of one comparison; the table is printed at the end of the run
+  ("colour conformance: observed agreement") so the margins stay visible.
 
 colour-science is imported with its warnings silenced (it warns about missing
 matplotlib at import and about domains/shape alignment at run time); the
@@ -55,7 +58,9 @@ def candela_bin() -> Path:
         assert path.is_file(), f"CANDELA_BIN={env_bin} does not exist"
         return path
     proc = subprocess.run(
-        ["cargo", "build", "--release", "-q"],
+        # Only the package that provides the binary: a half-edited unrelated crate of
+        # the workspace must not stop the colour suite (./test.sh builds everything).
+        ["cargo", "build", "--release", "-q", "-p", "candela-cli", "--bin", "candela"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -108,3 +113,29 @@ def ok(batch):
         return [a["ok"] for a in answers]
 
     return run
+
+
+_RECORDS: dict[str, tuple] = {}
+
+
+@pytest.fixture(scope="session")
+def record():
+    def note(name, max_rel, max_abs, tol_used, n, rtol, atol):
+        old = _RECORDS.get(name)
+        if old is None or tol_used > old[2]:
+            _RECORDS[name] = (max_rel, max_abs, tol_used, n, rtol, atol)
+
+    return note
+
+
+def pytest_terminal_summary(terminalreporter):
+    if not _RECORDS:
+        return
+    tr = terminalreporter
+    tr.section("colour conformance: observed agreement with colour-science")
+    tr.write_line("(tol used = max |ours-colour| / (atol + rtol |colour|); <= 1 passes; "
+                  "max rel err over |colour| > atol/rtol)")
+    tr.write_line(f"{'comparison':44} {'n':>7} {'max rel err':>12} {'max abs err':>12} "
+                  f"{'rtol':>8} {'atol':>8} {'tol used':>9}")
+    for name, (mr, ma, used, n, rtol, atol) in sorted(_RECORDS.items()):
+        tr.write_line(f"{name:44} {n:7d} {mr:12.3e} {ma:12.3e} {rtol:8.1e} {atol:8.1e} {used:9.2e}")

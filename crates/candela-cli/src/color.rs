@@ -171,8 +171,8 @@ pub fn parse_white(text: &str) -> Result<Xyz> {
             .parse()
             .with_context(|| format!("bad white y in '{text}'"))?;
         check_finite(&[x, y])?;
-        if y <= 0.0 {
-            bail!("white y must be positive, got {y}");
+        if x <= 0.0 || y <= 0.0 || x + y >= 1.0 {
+            bail!("white ({x}, {y}) is not a chromaticity: need x > 0, y > 0, x + y < 1");
         }
         return Ok(ch::xy_to_xyz([x, y]));
     }
@@ -230,6 +230,11 @@ fn convert(a: ConvertArgs) -> Result<()> {
         Repr::Lab => ch::xyz_to_lab(xyz, white),
         Repr::Luv => ch::xyz_to_luv(xyz, white),
     };
+    if out.iter().any(|v| !v.is_finite()) {
+        bail!(
+            "the result is not finite ({out:?}): the input is outside the range of this conversion"
+        );
+    }
     if a.json {
         println!(
             "{}",

@@ -7,6 +7,7 @@ mod atomic;
 mod chart;
 mod color;
 mod demo;
+mod image_cmds;
 
 use clap::{Parser, Subcommand};
 
@@ -25,19 +26,43 @@ enum Command {
     /// Colour science: convert colours, evaluate spectra, colour differences.
     #[command(subcommand)]
     Color(color::ColorCommand),
+    /// Describe HDR image files: format, size, colorimetry, luminance in cd/m², header.
+    Info(image_cmds::InfoArgs),
+    /// Convert an image between formats, primaries and exposures.
+    Convert(image_cmds::ConvertArgs),
+    /// Compare two images; exit status 1 when --max-rel is exceeded.
+    Compare(image_cmds::CompareArgs),
+}
+
+/// Die quietly like other Unix tools when the reader of our output goes away
+/// (`candela ... | head`), instead of panicking on the failed write.
+fn restore_default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: setting a signal disposition to its default before any threads start.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
 }
 
 fn main() {
+    restore_default_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Color(cmd) => color::run(cmd),
+        Command::Info(args) => image_cmds::info(args),
+        Command::Convert(args) => image_cmds::convert(args),
+        Command::Compare(args) => match image_cmds::compare(args) {
+            Ok(true) => Ok(()),
+            Ok(false) => std::process::exit(1),
+            Err(e) => Err(e),
+        },
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");
         for cause in err.chain().skip(1) {
             eprintln!("  caused by: {cause}");
         }
-        std::process::exit(1);
+        std::process::exit(2);
     }
 }

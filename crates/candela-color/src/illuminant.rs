@@ -54,6 +54,11 @@ pub fn cie_a(grid: &Grid) -> Spectrum {
 /// Chromaticity (x, y) of the CIE daylight locus at correlated colour temperature `cct`
 /// K (CIE 015:2004 Eq. 3.3/3.4), valid from 4000 K to 25000 K.
 pub fn daylight_xy(cct: f64) -> Result<[f64; 2]> {
+    check_daylight_range(cct)?;
+    Ok(daylight_locus(cct))
+}
+
+fn check_daylight_range(cct: f64) -> Result<()> {
     finite("temperature", cct)?;
     if !(4000.0..=25000.0).contains(&cct) {
         return Err(ColorError::OutOfRange {
@@ -62,6 +67,11 @@ pub fn daylight_xy(cct: f64) -> Result<[f64; 2]> {
             range: "4000 K to 25000 K".into(),
         });
     }
+    Ok(())
+}
+
+/// The daylight locus polynomial (no range check).
+fn daylight_locus(cct: f64) -> [f64; 2] {
     let t = cct;
     let x = if t <= 7000.0 {
         -4.6070e9 / t.powi(3) + 2.9678e6 / t.powi(2) + 0.09911e3 / t + 0.244063
@@ -69,7 +79,7 @@ pub fn daylight_xy(cct: f64) -> Result<[f64; 2]> {
         -2.0064e9 / t.powi(3) + 1.9018e6 / t.powi(2) + 0.24748e3 / t + 0.237040
     };
     let y = -3.000 * x * x + 2.870 * x - 0.275;
-    Ok([x, y])
+    [x, y]
 }
 
 /// Relative spectral power of CIE daylight with chromaticity `xy`, from the basis
@@ -99,8 +109,10 @@ pub fn daylight_from_xy(xy: [f64; 2]) -> Result<Spectrum> {
 
 /// CIE D-series illuminant of nominal temperature `cct` K. Like D65 (6504 K), the nominal
 /// value is corrected by 1.4388/1.4380 for the change of c2 since the series was defined.
+/// The nominal temperature must lie in the D series' 4000..25000 K range.
 pub fn d_series(nominal_cct: f64) -> Result<Spectrum> {
-    daylight_from_xy(daylight_xy(nominal_cct * 1.4388 / 1.4380)?)
+    check_daylight_range(nominal_cct)?;
+    daylight_from_xy(daylight_locus(nominal_cct * 1.4388 / 1.4380))
 }
 
 /// Equal-energy illuminant E on `grid`.
@@ -226,6 +238,9 @@ mod tests {
         let xy = daylight_xy(6504.0).unwrap();
         assert!((xy[0] - 0.3127).abs() < 1e-4 && (xy[1] - 0.3291).abs() < 1e-4);
         assert!(daylight_xy(3000.0).is_err());
+        // The top of the range works with the c2 correction applied after the check.
+        assert!(d_series(25000.0).is_ok() && by_name("D250").is_ok());
+        assert!(d_series(25001.0).is_err());
     }
 
     #[test]

@@ -217,9 +217,11 @@ impl RgbSpace {
         self.white
     }
 
-    /// White point XYZ with Y = 1.
+    /// White point XYZ with Y = 1 (the chromaticity of RGB (1, 1, 1); for spaces given
+    /// by a rounded published matrix, such as Sharp, that RGB has Y slightly off 1).
     pub fn white_xyz(&self) -> Xyz {
-        self.to_xyz.apply([1.0, 1.0, 1.0])
+        let w = self.to_xyz.apply([1.0, 1.0, 1.0]);
+        [w[0] / w[1], 1.0, w[2] / w[1]]
     }
 
     /// The usual encoding of this space.

@@ -36,10 +36,13 @@ impl Grid {
                 "start {start} nm, end {end} nm, step {step} nm: need 0 < start <= end and step > 0"
             )));
         }
-        let n = ((end - start) / step + 1e-9).floor() as usize + 1;
-        if n > 1_000_000 {
-            return Err(ColorError::InvalidGrid(format!("{n} samples is too many")));
+        let count = ((end - start) / step + 1e-9).floor() + 1.0;
+        if !count.is_finite() || count > 1e6 {
+            return Err(ColorError::InvalidGrid(format!(
+                "{start}..{end} nm every {step} nm is {count:e} samples, more than 1e6"
+            )));
         }
+        let n = count as usize;
         Ok(Grid {
             start,
             step,
@@ -323,6 +326,8 @@ mod tests {
         assert!(Spectrum::new(vec![], vec![]).is_err());
         assert!(Grid::new(500.0, 400.0, 1.0).is_err());
         assert!(Grid::new(400.0, 500.0, 0.0).is_err());
+        assert!(Grid::new(1.0, 1e300, 1e-300).is_err());
+        assert!(Grid::new(1.0, 2e6, 1.0).is_err());
         assert!(Spectrum::evenly_spaced(400.0, 700.0, vec![1.0]).is_err());
     }
 

@@ -2,9 +2,12 @@
 //! exposure, view and provenance, and readers and writers for the HDR formats of the
 //! seed's "Image Representation" notes.
 
+pub mod compare;
 pub mod error;
 pub mod image;
+pub mod io;
 pub mod radiance;
+pub mod stats;
 
 pub use error::{ErrorKind, ImageError, Position, Result};
 pub use image::{Channels, Colorimetry, Image, MAX_DIMENSION, MAX_PIXELS};

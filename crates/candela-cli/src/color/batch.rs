@@ -130,9 +130,11 @@ pub fn answer(req: &Value) -> Result<Value> {
             "rgb_to_rgb" => {
                 let from = space(r, "from")?;
                 let to = space(r, "to")?;
-                let cat = match r.get("cat").and_then(Value::as_str) {
-                    None | Some("none") => None,
-                    Some(c) => Some(Cat::from_name(c)?),
+                let cat = match r.get("cat") {
+                    None | Some(Value::Null) => None,
+                    Some(Value::String(c)) if c == "none" => None,
+                    Some(Value::String(c)) => Some(Cat::from_name(c)?),
+                    Some(other) => bail!("field 'cat' must be a string, got {other}"),
                 };
                 json!(from.conversion_to(&to, cat)?.apply(triple(r, "rgb")?))
             }
@@ -172,5 +174,19 @@ pub fn answer(req: &Value) -> Result<Value> {
             other => bail!("unknown op '{other}'"),
         })
     })();
-    result.with_context(|| format!("op '{op}'"))
+    let value = result.with_context(|| format!("op '{op}'"))?;
+    if contains_null(&value) {
+        bail!("op '{op}': the result is not finite (NaN or infinity) for these inputs");
+    }
+    Ok(value)
+}
+
+/// serde_json turns NaN and infinities into null; no answer legitimately holds null.
+fn contains_null(v: &Value) -> bool {
+    match v {
+        Value::Null => true,
+        Value::Array(a) => a.iter().any(contains_null),
+        Value::Object(o) => o.values().any(contains_null),
+        _ => false,
+    }
 }

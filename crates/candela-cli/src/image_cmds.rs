@@ -1,0 +1,254 @@
+//! `candela info`, `candela convert`, `candela compare`: HDR files in, facts and files out.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use candela_color::RgbSpace;
+use candela_image::io::{self, WriteSpec};
+use candela_image::{compare, stats, Channels, Colorimetry, Image};
+use clap::Args;
+use serde_json::json;
+
+/// Options of `candela info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// Image files (`-` for standard input).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Print one JSON object per file.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Options of `candela convert`.
+#[derive(Debug, Args)]
+pub struct ConvertArgs {
+    /// Input file (`-` for standard input).
+    input: PathBuf,
+    /// Output file (`-` for standard output, Radiance format).
+    output: PathBuf,
+    /// Output format (default: from the extension).
+    #[arg(long)]
+    format: Option<String>,
+    /// Format-specific compression (Radiance: rle, flat, old).
+    #[arg(long)]
+    compression: Option<String>,
+    /// Multiply pixel values by this factor (recorded as EXPOSURE).
+    #[arg(long, conflicts_with = "stops")]
+    exposure: Option<f64>,
+    /// Change exposure by this many stops (factor 2^S).
+    #[arg(long, allow_negative_numbers = true)]
+    stops: Option<f64>,
+    /// Output colour channels: an RGB space name (radiance, srgb, rec2020, acescg, ...)
+    /// or xyz. A `.xyze` output defaults to xyz.
+    #[arg(long)]
+    primaries: Option<String>,
+}
+
+/// Options of `candela compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Reference image.
+    reference: PathBuf,
+    /// Test image.
+    test: PathBuf,
+    /// Exit with status 1 when the largest relative error exceeds this.
+    #[arg(long)]
+    max_rel: Option<f64>,
+    /// CIEDE2000 threshold for the share of visibly different pixels.
+    #[arg(long, default_value_t = 1.0)]
+    delta_e: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn describe_colorimetry(c: &Colorimetry) -> String {
+    match c {
+        Colorimetry::Xyz => "CIE XYZ".into(),
+        Colorimetry::Rgb {
+            primaries: p,
+            white: w,
+        } => {
+            let named = [
+                "radiance",
+                "srgb",
+                "rec2020",
+                "acescg",
+                "aces2065-1",
+                "display-p3",
+                "adobe-rgb",
+            ]
+            .iter()
+            .find(|n| Colorimetry::from_space(&RgbSpace::by_name(n).expect("known")).approx_eq(c))
+            .map(|n| format!(" [{n}]"))
+            .unwrap_or_default();
+            format!(
+                "R ({:.4}, {:.4}) G ({:.4}, {:.4}) B ({:.4}, {:.4}) white ({:.4}, {:.4}){named}",
+                p[0][0], p[0][1], p[1][0], p[1][1], p[2][0], p[2][1], w[0], w[1]
+            )
+        }
+    }
+}
+
+/// Run `candela info`.
+pub fn info(args: InfoArgs) -> Result<()> {
+    let mut failed = 0;
+    for path in &args.files {
+        match info_one(path, args.json) {
+            Ok(()) => {}
+            Err(e) => {
+                eprintln!("candela: error: {e:#}");
+                failed += 1;
+            }
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} of {} files could not be read", args.files.len());
+    }
+    Ok(())
+}
+
+fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
+    let d = io::read(path)?;
+    let img = &d.image;
+    let s = stats::stats(img)?;
+    if as_json {
+        println!(
+            "{}",
+            json!({
+                "file": path.display().to_string(),
+                "format": d.format.name(),
+                "encoding": d.encoding,
+                "width": img.width(),
+                "height": img.height(),
+                "channels": format!("{:?}", img.channels()),
+                "colorimetry": describe_colorimetry(&img.colorimetry),
+                "exposure": img.exposure,
+                "photometric_scale_cd_m2": img.photometric_scale,
+                "view": img.view,
+                "pixel_aspect": img.pixel_aspect,
+                "luminance_cd_m2": {"min": s.min, "min_positive": s.min_positive, "max": s.max, "mean": s.mean, "log_mean": s.log_mean},
+                "dynamic_range_stops": s.dynamic_range_stops,
+                "out_of_srgb_gamut_percent": s.out_of_srgb_gamut_percent,
+                "header": img.header,
+            })
+        );
+        return Ok(());
+    }
+    println!("{}: {} ({})", path.display(), d.format.name(), d.encoding);
+    println!(
+        "  size           {} x {}, {:?}",
+        img.width(),
+        img.height(),
+        img.channels()
+    );
+    println!(
+        "  colorimetry    {}",
+        describe_colorimetry(&img.colorimetry)
+    );
+    println!("  exposure       {}", img.exposure);
+    println!(
+        "  scale          {} cd/m² per unit Y",
+        img.photometric_scale
+    );
+    if let Some(v) = &img.view {
+        println!("  view           {v}");
+    }
+    if img.pixel_aspect != 1.0 {
+        println!("  pixel aspect   {}", img.pixel_aspect);
+    }
+    println!(
+        "  luminance      min {:.4e}  max {:.4e}  mean {:.4e}  log-mean {:.4e} cd/m²",
+        s.min, s.max, s.mean, s.log_mean
+    );
+    println!(
+        "  dynamic range  {:.2} stops (max / smallest positive)",
+        s.dynamic_range_stops
+    );
+    println!(
+        "  out of sRGB    {:.3} % of pixels",
+        s.out_of_srgb_gamut_percent
+    );
+    if !img.header.is_empty() {
+        println!("  header");
+        for h in &img.header {
+            println!("    {h}");
+        }
+    }
+    Ok(())
+}
+
+/// Run `candela convert`.
+pub fn convert(args: ConvertArgs) -> Result<()> {
+    let d = io::read(&args.input)?;
+    let mut img: Image = d.image;
+    let factor = match (args.exposure, args.stops) {
+        (Some(e), _) => Some(e),
+        (_, Some(s)) => Some(2f64.powf(s)),
+        _ => None,
+    };
+    if let Some(k) = factor {
+        if !k.is_finite() || k <= 0.0 {
+            bail!("exposure factor must be a positive number, got {k}");
+        }
+        img.apply_exposure(k);
+    }
+    let xyze_ext = args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xyze"));
+    let target = match args.primaries.as_deref() {
+        Some(p) if p.eq_ignore_ascii_case("xyz") => Some(Colorimetry::Xyz),
+        Some(p) => Some(Colorimetry::from_space(&RgbSpace::by_name(p)?)),
+        None if xyze_ext => Some(Colorimetry::Xyz),
+        None => None,
+    };
+    if let Some(t) = target {
+        if img.channels() == Channels::Y {
+            bail!("a grey image has no colour channels to convert to other primaries");
+        }
+        img.convert_colorimetry(t)?;
+    }
+    let argv: Vec<String> = std::env::args().collect();
+    img.header.push(argv.join(" "));
+    let spec = WriteSpec::for_path(
+        &args.output,
+        args.format.as_deref(),
+        args.compression.as_deref(),
+    )?;
+    io::write(&args.output, &img, &spec)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    Ok(())
+}
+
+/// Run `candela compare`; returns whether the threshold (if any) was met.
+pub fn compare(args: CompareArgs) -> Result<bool> {
+    let a = io::read(&args.reference)?.image;
+    let b = io::read(&args.test)?.image;
+    let c = compare::compare(&a, &b, args.delta_e)?;
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "rmse": c.rmse, "max_abs": c.max_abs, "max_rel": c.max_rel,
+                "mean_luminance_ratio": c.mean_luminance_ratio, "log_psnr_db": c.log_psnr_db,
+                "over_delta_e_percent": c.over_delta_e_percent, "delta_e_threshold": c.delta_e_threshold,
+            })
+        );
+    } else {
+        println!("rmse                  {:.6e}", c.rmse);
+        println!("max abs error         {:.6e}", c.max_abs);
+        println!("max rel error         {:.6e}", c.max_rel);
+        println!("mean luminance ratio  {:.6}", c.mean_luminance_ratio);
+        println!("log-luminance PSNR    {:.2} dB", c.log_psnr_db);
+        println!(
+            "pixels over ΔE00 {}   {:.3} %",
+            c.delta_e_threshold, c.over_delta_e_percent
+        );
+    }
+    Ok(match args.max_rel {
+        Some(x) => c.max_rel <= x,
+        None => true,
+    })
+}
