@@ -19,8 +19,8 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 step "cargo test --workspace"
 cargo test --workspace --release
 
-step "build the release binary for the conformance suite"
-cargo build --workspace --release
+step "build the release binary and example drivers for the conformance suite"
+cargo build --workspace --release --bins --examples
 
 step "Python venv with the referees (conformance/requirements.txt)"
 if [ ! -x .venv/bin/python ]; then
@@ -30,7 +30,8 @@ fi
 
 step "pytest conformance/"
 set +e
-CANDELA_BIN="$PWD/target/release/candela" .venv/bin/python -m pytest conformance/ -q
+CANDELA_BIN="$PWD/target/release/candela" CANDELA_EXAMPLES="$PWD/target/release/examples" \
+    .venv/bin/python -m pytest conformance/ -q
 status=$?
 set -e
 if [ "$status" -eq 5 ]; then

@@ -11,8 +11,12 @@ use rayon::prelude::*;
 use crate::error::{ErrorKind, ImageError, Position, Result};
 use crate::image::{check_dimensions, Channels, Colorimetry, Image, RADIANCE_SCALE};
 
-/// Shortest scanline Radiance run-length encodes.
+/// Shortest scanline a run-length scanline can have (the format's limit, used when
+/// reading).
 const MIN_RLE_WIDTH: usize = 8;
+/// Shortest scanline Radiance 6 actually run-length encodes when writing (narrower ones
+/// it writes flat; measured against the referee's pvalue). We write the same.
+const MIN_RLE_WRITE_WIDTH: usize = 17;
 /// Longest scanline Radiance run-length encodes.
 const MAX_RLE_WIDTH: usize = 0x7fff;
 /// Shortest run worth a run code.
@@ -608,7 +612,7 @@ fn rle_component(bytes: &[u8], out: &mut Vec<u8>) {
 /// Encode one scanline of RGBE pixels.
 fn encode_scanline(pixels: &[[u8; 4]], encoding: Encoding, out: &mut Vec<u8>) {
     let n = pixels.len();
-    if encoding != Encoding::NewRle || !(MIN_RLE_WIDTH..=MAX_RLE_WIDTH).contains(&n) {
+    if encoding != Encoding::NewRle || !(MIN_RLE_WRITE_WIDTH..=MAX_RLE_WIDTH).contains(&n) {
         if encoding == Encoding::OldRle {
             encode_old_rle(pixels, out);
         } else {
