@@ -4,7 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use candela_color::RgbSpace;
-use candela_image::io::{self, WriteSpec};
+use std::io::{BufRead, Read, Write};
+
+use candela_image::io::{self, Format, WriteSpec};
+use candela_image::radiance::{self, StreamEdit};
 use candela_image::{compare, stats, Channels, Colorimetry, Image};
 use clap::Args;
 use serde_json::json;
@@ -181,8 +184,6 @@ fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
 
 /// Run `candela convert`.
 pub fn convert(args: ConvertArgs) -> Result<()> {
-    let d = io::read(&args.input)?;
-    let mut img: Image = d.image;
     let factor = match (args.exposure, args.stops) {
         (Some(e), _) => Some(e),
         (_, Some(s)) => Some(2f64.powf(s)),
@@ -192,7 +193,6 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         if !k.is_finite() || k <= 0.0 {
             bail!("exposure factor must be a positive number, got {k}");
         }
-        img.apply_exposure(k);
     }
     let xyze_ext = args
         .output
@@ -204,22 +204,97 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         None if xyze_ext => Some(Colorimetry::Xyz),
         None => None,
     };
+    let argv: Vec<String> = std::env::args().collect();
+    let provenance = argv.join(" ");
+    let spec = WriteSpec::for_path(
+        &args.output,
+        args.format.as_deref(),
+        args.compression.as_deref(),
+    )?;
+
+    // Radiance to Radiance streams scanline by scanline: memory stays proportional to the
+    // width, so pictures larger than memory convert.
+    let mut input = open_input(&args.input)?;
+    let starts_radiance = input
+        .fill_buf()
+        .map(candela_image::radiance::sniff)
+        .with_context(|| format!("cannot read {}", args.input.display()))?;
+    if spec.format == Format::Radiance && starts_radiance {
+        let edit = StreamEdit {
+            exposure: factor.unwrap_or(1.0),
+            target,
+            extra_header: vec![provenance],
+        };
+        let options = radiance::WriteOptions {
+            encoding: io::radiance_encoding(spec.compression.as_deref())?,
+            ..Default::default()
+        };
+        stream_to(&args.output, |w| {
+            radiance::stream_convert(&mut input, w, &edit, &options)
+        })
+        .with_context(|| {
+            format!(
+                "cannot convert {} to {}",
+                args.input.display(),
+                args.output.display()
+            )
+        })?;
+        return Ok(());
+    }
+
+    let mut bytes = Vec::new();
+    input
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("cannot read {}", args.input.display()))?;
+    let d = io::decode(&bytes).map_err(|e| e.in_file(&args.input))?;
+    let mut img: Image = d.image;
+    if let Some(k) = factor {
+        img.apply_exposure(k);
+    }
     if let Some(t) = target {
         if img.channels() == Channels::Y {
             bail!("a grey image has no colour channels to convert to other primaries");
         }
         img.convert_colorimetry(t)?;
     }
-    let argv: Vec<String> = std::env::args().collect();
-    img.header.push(argv.join(" "));
-    let spec = WriteSpec::for_path(
-        &args.output,
-        args.format.as_deref(),
-        args.compression.as_deref(),
-    )?;
+    img.header.push(provenance);
     io::write(&args.output, &img, &spec)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     Ok(())
+}
+
+fn open_input(path: &std::path::Path) -> Result<Box<dyn BufRead>> {
+    if path == std::path::Path::new("-") {
+        return Ok(Box::new(std::io::BufReader::new(std::io::stdin())));
+    }
+    let f = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    Ok(Box::new(std::io::BufReader::with_capacity(1 << 16, f)))
+}
+
+/// Run a streaming writer into `target` atomically (temporary file, then rename), or
+/// into stdout for `-`.
+fn stream_to<T>(
+    target: &std::path::Path,
+    write: impl FnOnce(&mut dyn Write) -> candela_image::Result<T>,
+) -> Result<T> {
+    if target == std::path::Path::new("-") {
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        return Ok(write(&mut out)?);
+    }
+    let temp = io::temp_path(target);
+    let file = std::fs::File::create(&temp)
+        .with_context(|| format!("cannot create {}", temp.display()))?;
+    let mut out = std::io::BufWriter::with_capacity(1 << 16, file);
+    let result = write(&mut out).map_err(anyhow::Error::from).and_then(|v| {
+        let f = out.into_inner().map_err(|e| e.into_error())?;
+        f.sync_all()?;
+        std::fs::rename(&temp, target)?;
+        Ok(v)
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result
 }
 
 /// Run `candela compare`; returns whether the threshold (if any) was met.

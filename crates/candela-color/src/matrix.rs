@@ -20,6 +20,7 @@ impl Mat3 {
     }
 
     /// Matrix times column vector.
+    #[inline]
     pub fn apply(&self, v: [f64; 3]) -> [f64; 3] {
         let m = &self.0;
         [

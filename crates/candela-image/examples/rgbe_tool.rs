@@ -3,6 +3,8 @@
 //! `rgbe_tool decode IN.hdr OUT.f32` writes the decoded pixels as raw little-endian f32
 //! RGB, top row first, and prints `width height exposure format`.
 //!
+//! `rgbe_tool roundtrip IN.hdr OUT.hdr` decodes and re-encodes in memory (benchmark).
+//!
 //! `rgbe_tool encode IN.f32 WIDTH HEIGHT OUT.hdr [flat|old|rle] [ORIENTATION 0-7] [xyz]`
 //! writes raw top-down RGB floats as a Radiance picture; ORIENTATION bits are
 //! 1 = X major, 2 = major axis positive, 4 = minor axis positive (0 is `-Y N +X M`... with
@@ -25,6 +27,15 @@ fn main() {
             let raw: Vec<u8> = img.data().iter().flat_map(|v| v.to_le_bytes()).collect();
             std::fs::write(&a[3], raw).unwrap_or_else(|e| fail(format!("{}: {e}", a[3])));
             println!("{} {} {} {:?} {:?}", img.width(), img.height(), img.exposure, info.format, info.encoding);
+        }
+        Some("roundtrip") if a.len() == 4 => {
+            // Benchmark: read the file, decode, encode, write; prints the seconds taken.
+            let t = std::time::Instant::now();
+            let bytes = std::fs::read(&a[2]).unwrap_or_else(|e| fail(format!("{}: {e}", a[2])));
+            let (img, _) = radiance::decode(&bytes).unwrap_or_else(|e| fail(format!("{}: {e}", a[2])));
+            let out = radiance::encode(&img, &WriteOptions::default()).unwrap_or_else(|e| fail(e.to_string()));
+            std::fs::write(&a[3], out).unwrap_or_else(|e| fail(format!("{}: {e}", a[3])));
+            println!("{}", t.elapsed().as_secs_f64());
         }
         Some("encode") if a.len() >= 6 => {
             let bytes = std::fs::read(&a[2]).unwrap_or_else(|e| fail(format!("{}: {e}", a[2])));

@@ -142,27 +142,27 @@ impl WriteSpec {
     }
 }
 
+/// The Radiance scanline encoding named by a `--compression` value.
+pub fn radiance_encoding(name: Option<&str>) -> Result<radiance::Encoding> {
+    Ok(match name.map(str::to_ascii_lowercase).as_deref() {
+        None | Some("rle") | Some("new") => radiance::Encoding::NewRle,
+        Some("flat") | Some("none") => radiance::Encoding::Flat,
+        Some("old") | Some("oldrle") => radiance::Encoding::OldRle,
+        Some(other) => {
+            return Err(ImageError::new(
+                ErrorKind::CannotEncode,
+                format!("Radiance compression '{other}' (use rle, flat or old)"),
+                Position::None,
+            ))
+        }
+    })
+}
+
 /// Encode an image to bytes.
 pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
     match spec.format {
         Format::Radiance => {
-            let encoding = match spec
-                .compression
-                .as_deref()
-                .map(str::to_ascii_lowercase)
-                .as_deref()
-            {
-                None | Some("rle") | Some("new") => radiance::Encoding::NewRle,
-                Some("flat") | Some("none") => radiance::Encoding::Flat,
-                Some("old") | Some("oldrle") => radiance::Encoding::OldRle,
-                Some(other) => {
-                    return Err(ImageError::new(
-                        ErrorKind::CannotEncode,
-                        format!("Radiance compression '{other}' (use rle, flat or old)"),
-                        Position::None,
-                    ))
-                }
-            };
+            let encoding = radiance_encoding(spec.compression.as_deref())?;
             radiance::encode(
                 img,
                 &radiance::WriteOptions {

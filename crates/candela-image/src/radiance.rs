@@ -141,31 +141,30 @@ fn numbers(text: &str) -> Option<Vec<f64>> {
 /// negative components 0; values past the exponent range saturate).
 #[inline]
 pub fn float_to_rgbe(c: [f32; 3]) -> [u8; 4] {
-    let clean = |v: f32| {
-        if v.is_nan() || v <= 0.0 {
-            0.0
-        } else {
-            v.min(f32::MAX) as f64
-        }
-    };
-    let (r, g, b) = (clean(c[0]), clean(c[1]), clean(c[2]));
+    // NaN and negatives become 0 (`f32::max` returns the other operand for NaN).
+    let r = c[0].max(0.0) as f64;
+    let g = c[1].max(0.0) as f64;
+    let b = c[2].max(0.0) as f64;
     let d = r.max(g).max(b);
     if d <= 1e-32 {
         return [0, 0, 0, 0];
     }
-    let (mant, e) = frexp(d);
-    let k = mant * 256.0 / d;
+    if !d.is_finite() {
+        return [255, 255, 255, 255];
+    }
+    // Radiance: d = frexp(d, &e) * 256 / d, which is exactly 2^(8 - e); d is a normal
+    // double here (it came from an f32 above 1e-32), so e comes from its exponent bits.
+    let e = ((d.to_bits() >> 52) & 0x7ff) as i32 - 1022;
     let exp = e + 128;
     if exp > 255 {
         return [255, 255, 255, 255];
     }
-    if exp < 1 {
-        return [0, 0, 0, 0];
-    }
+    let k = f64::from_bits(((1023 + 8 - e) as u64) << 52);
     [(r * k) as u8, (g * k) as u8, (b * k) as u8, exp as u8]
 }
 
 /// frexp for positive finite normal or subnormal doubles: d = m · 2^e, m in [0.5, 1).
+#[cfg(test)]
 fn frexp(d: f64) -> (f64, i32) {
     let bits = d.to_bits();
     let exp_bits = ((bits >> 52) & 0x7ff) as i32;
@@ -184,7 +183,9 @@ pub fn rgbe_to_float(p: [u8; 4]) -> [f32; 3] {
     if p[3] == 0 {
         return [0.0; 3];
     }
-    let f = 2f64.powi(p[3] as i32 - 136);
+    // 2^(e - 136) exactly, built from its bits (e - 136 lies in -135..=119, inside the
+    // normal f64 range).
+    let f = f64::from_bits(((p[3] as i64 - 136 + 1023) as u64) << 52);
     [
         ((p[0] as f64 + 0.5) * f) as f32,
         ((p[1] as f64 + 0.5) * f) as f32,
@@ -379,7 +380,25 @@ fn read_scanline(c: &mut Cursor, n: usize, out: &mut [u8], s: usize) -> Result<E
 }
 
 /// Read a Radiance picture from bytes.
-pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
+/// Everything before the pixels.
+#[derive(Debug, Clone)]
+struct Header {
+    magic: String,
+    format: PixelFormat,
+    exposure: f64,
+    colorcorr: [f64; 3],
+    colorimetry: Colorimetry,
+    pixel_aspect: f64,
+    view: Option<String>,
+    lines: Vec<String>,
+    orientation: Orientation,
+    width: u32,
+    height: u32,
+}
+
+/// Parse the header and resolution string; leaves the cursor at the first scanline.
+fn parse_header(c: &mut Cursor) -> Result<Header> {
+    let bytes = c.bytes;
     if !sniff(bytes) {
         return Err(ImageError::new(
             ErrorKind::BadMagic,
@@ -387,7 +406,6 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
             Position::Byte(0),
         ));
     }
-    let mut c = Cursor { bytes, pos: 0 };
     let magic = c.line("the magic line")?.to_string();
     let mut format = None;
     let mut exposure = 1.0f64;
@@ -475,6 +493,26 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
     let res_pos = Position::Byte(c.pos as u64);
     let res_line = c.line("the resolution string")?;
     let (orientation, width, height) = parse_resolution(res_line, res_pos)?;
+    Ok(Header {
+        magic,
+        format,
+        exposure,
+        colorcorr,
+        colorimetry,
+        pixel_aspect,
+        view,
+        lines: header,
+        orientation,
+        width,
+        height,
+    })
+}
+
+/// Read a Radiance picture from bytes.
+pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
+    let mut c = Cursor { bytes, pos: 0 };
+    let hd = parse_header(&mut c)?;
+    let (orientation, width, height) = (hd.orientation, hd.width, hd.height);
     let (w, h) = (width as usize, height as usize);
     let (n_scan, n_len) = if orientation.x_major { (w, h) } else { (h, w) };
 
@@ -514,20 +552,20 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
         });
     }
     let mut img = Image::from_data(width, height, Channels::Rgb, data)?;
-    img.colorimetry = colorimetry;
+    img.colorimetry = hd.colorimetry;
     img.photometric_scale = RADIANCE_SCALE;
-    img.exposure = exposure;
-    img.view = view;
-    img.pixel_aspect = pixel_aspect;
-    img.header = header;
+    img.exposure = hd.exposure;
+    img.view = hd.view;
+    img.pixel_aspect = hd.pixel_aspect;
+    img.header = hd.lines;
     Ok((
         img,
         RadianceInfo {
-            format,
+            format: hd.format,
             encoding: encoding.unwrap_or(Encoding::Flat),
             orientation,
-            magic,
-            colorcorr,
+            magic: hd.magic,
+            colorcorr: hd.colorcorr,
         },
     ))
 }
@@ -650,17 +688,23 @@ fn encode_old_rle(pixels: &[[u8; 4]], out: &mut Vec<u8>) {
     }
 }
 
-/// Encode an image as a Radiance picture. XYZ images are written as XYZE, RGB images
-/// as RGBE (with PRIMARIES when not the Radiance standard), grey as equal RGB. Alpha
-/// is not representable and is dropped.
-pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
-    let format = match img.colorimetry {
+/// The header fields a writer puts out.
+struct HeaderFields<'a> {
+    colorimetry: Colorimetry,
+    exposure: f64,
+    pixel_aspect: f64,
+    view: Option<&'a str>,
+    lines: &'a [String],
+}
+
+/// Header text through the blank line (the resolution line is written by the caller).
+fn write_header(h: &HeaderFields, options: &WriteOptions, out: &mut Vec<u8>) {
+    let format = match h.colorimetry {
         Colorimetry::Xyz => PixelFormat::Xyze,
         Colorimetry::Rgb { .. } => PixelFormat::Rgbe,
     };
-    let mut out = Vec::with_capacity(img.width() as usize * img.height() as usize * 3 + 512);
     out.extend_from_slice(b"#?RADIANCE\n");
-    for line in &img.header {
+    for line in h.lines {
         if line.contains('\n') || line.is_empty() {
             continue;
         }
@@ -673,9 +717,9 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     if let Colorimetry::Rgb {
         primaries: p,
         white: w,
-    } = img.colorimetry
+    } = h.colorimetry
     {
-        if !img.colorimetry.approx_eq(&Colorimetry::radiance()) {
+        if !h.colorimetry.approx_eq(&Colorimetry::radiance()) {
             out.extend_from_slice(
                 format!(
                     "PRIMARIES= {:.4} {:.4} {:.4} {:.4} {:.4} {:.4} {:.4} {:.4}\n",
@@ -685,19 +729,37 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
             );
         }
     }
-    if img.exposure != 1.0 {
-        out.extend_from_slice(format!("EXPOSURE={:e}\n", img.exposure).as_bytes());
+    if h.exposure != 1.0 {
+        out.extend_from_slice(format!("EXPOSURE={:e}\n", h.exposure).as_bytes());
     }
-    if img.pixel_aspect != 1.0 {
-        out.extend_from_slice(format!("PIXASPECT={}\n", img.pixel_aspect).as_bytes());
+    if h.pixel_aspect != 1.0 {
+        out.extend_from_slice(format!("PIXASPECT={}\n", h.pixel_aspect).as_bytes());
     }
-    if let Some(v) = &img.view {
+    if let Some(v) = h.view {
         out.extend_from_slice(format!("VIEW= {v}\n").as_bytes());
     }
     out.extend_from_slice(match format {
         PixelFormat::Rgbe => b"FORMAT=32-bit_rle_rgbe\n\n".as_slice(),
         PixelFormat::Xyze => b"FORMAT=32-bit_rle_xyze\n\n".as_slice(),
     });
+}
+
+/// Encode an image as a Radiance picture. XYZ images are written as XYZE, RGB images
+/// as RGBE (with PRIMARIES when not the Radiance standard), grey as equal RGB. Alpha
+/// is not representable and is dropped.
+pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(img.width() as usize * img.height() as usize * 3 + 512);
+    write_header(
+        &HeaderFields {
+            colorimetry: img.colorimetry,
+            exposure: img.exposure,
+            pixel_aspect: img.pixel_aspect,
+            view: img.view.as_deref(),
+            lines: &img.header,
+        },
+        options,
+        &mut out,
+    );
     let (w, h) = (img.width() as usize, img.height() as usize);
     let o = options.orientation;
     out.extend_from_slice(o.resolution_line(img.width(), img.height()).as_bytes());
@@ -706,12 +768,24 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     let scanlines: Vec<Vec<u8>> = (0..n_scan)
         .into_par_iter()
         .map(|s| {
-            let pixels: Vec<[u8; 4]> = (0..n_len)
-                .map(|i| {
-                    let (x, y) = o.pixel(s, i, w, h);
-                    float_to_rgbe(img.rgb(x as u32, y as u32))
-                })
-                .collect();
+            let pixels: Vec<[u8; 4]> = if o == Orientation::STANDARD {
+                // Fast path: file scanline s is image row s, left to right.
+                let row = img.row(s as u32);
+                match img.channels() {
+                    Channels::Y => row.iter().map(|&v| float_to_rgbe([v, v, v])).collect(),
+                    ch => row
+                        .chunks_exact(ch.count())
+                        .map(|p| float_to_rgbe([p[0], p[1], p[2]]))
+                        .collect(),
+                }
+            } else {
+                (0..n_len)
+                    .map(|i| {
+                        let (x, y) = o.pixel(s, i, w, h);
+                        float_to_rgbe(img.rgb(x as u32, y as u32))
+                    })
+                    .collect()
+            };
             let mut buf = Vec::with_capacity(n_len * 4);
             encode_scanline(&pixels, options.encoding, &mut buf);
             buf
@@ -721,6 +795,193 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
         out.extend_from_slice(&s);
     }
     Ok(out)
+}
+
+/// What a streaming conversion changes on the way through.
+#[derive(Debug, Clone, Default)]
+pub struct StreamEdit {
+    /// Multiply pixel values by this (and record it in EXPOSURE); 1 keeps them.
+    pub exposure: f64,
+    /// Convert the colour channels to this colorimetry (exact matrix, no adaptation).
+    pub target: Option<Colorimetry>,
+    /// Header lines to append (provenance).
+    pub extra_header: Vec<String>,
+}
+
+/// Worst-case encoded size of one scanline of `n` pixels.
+fn max_scanline_bytes(n: usize) -> usize {
+    (4 * n).max(4 + 4 * (n + n / 128 + 2))
+}
+
+/// Convert a Radiance picture to another Radiance picture one scanline at a time, so
+/// memory stays proportional to the width whatever the height (for files too large to
+/// hold). The orientation is kept; exposure and colorimetry change as `edit` says.
+/// Returns (width, height).
+pub fn stream_convert<R: std::io::Read, W: std::io::Write>(
+    mut input: R,
+    mut output: W,
+    edit: &StreamEdit,
+    options: &WriteOptions,
+) -> Result<(u32, u32)> {
+    let io_err = |e: std::io::Error| ImageError::io(&e);
+    // Read the header: through the blank line and the resolution line after it.
+    let mut buf: Vec<u8> = Vec::with_capacity(8192);
+    let mut chunk = [0u8; 8192];
+    let header_end = loop {
+        if let Some(i) = buf.windows(2).position(|w| w == b"\n\n") {
+            if let Some(j) = buf[i + 2..].iter().position(|&b| b == b'\n') {
+                break i + 2 + j + 1;
+            }
+        }
+        if buf.len() > MAX_HEADER_BYTES {
+            return Err(ImageError::malformed(
+                "header longer than 1 MiB",
+                Position::Byte(buf.len() as u64),
+            ));
+        }
+        let n = input.read(&mut chunk).map_err(io_err)?;
+        if n == 0 {
+            if !sniff(&buf) {
+                return Err(ImageError::new(
+                    ErrorKind::BadMagic,
+                    "not a Radiance picture (no '#?' magic line)",
+                    Position::Byte(0),
+                ));
+            }
+            return Err(ImageError::truncated("the header", buf.len() as u64));
+        }
+        buf.extend_from_slice(&chunk[..n]);
+    };
+    let mut c = Cursor {
+        bytes: &buf[..header_end],
+        pos: 0,
+    };
+    let hd = parse_header(&mut c)?;
+    let (w, h) = (hd.width as usize, hd.height as usize);
+    let (n_scan, n_len) = if hd.orientation.x_major {
+        (w, h)
+    } else {
+        (h, w)
+    };
+
+    let factor = if edit.exposure > 0.0 {
+        edit.exposure
+    } else {
+        1.0
+    };
+    let target = edit.target.unwrap_or(hd.colorimetry);
+    let matrix = if target.approx_eq(&hd.colorimetry) {
+        None
+    } else {
+        let to_xyz = hd.colorimetry.to_xyz_matrix()?;
+        let from_xyz = target.to_xyz_matrix()?.inverse().map_err(|e| {
+            ImageError::new(
+                ErrorKind::CannotEncode,
+                format!("bad target primaries: {e}"),
+                Position::None,
+            )
+        })?;
+        Some(from_xyz.mul(&to_xyz))
+    };
+    let mut lines = hd.lines.clone();
+    lines.extend(edit.extra_header.iter().cloned());
+    let mut out = Vec::new();
+    write_header(
+        &HeaderFields {
+            colorimetry: target,
+            exposure: hd.exposure * factor,
+            pixel_aspect: hd.pixel_aspect,
+            view: hd.view.as_deref(),
+            lines: &lines,
+        },
+        options,
+        &mut out,
+    );
+    out.extend_from_slice(
+        hd.orientation
+            .resolution_line(hd.width, hd.height)
+            .as_bytes(),
+    );
+    out.push(b'\n');
+    output.write_all(&out).map_err(io_err)?;
+
+    // Scanlines: keep a window of at least one worst-case scanline in `buf`; decode a
+    // batch of scanlines in order (runs hide where the next one starts), then convert
+    // and re-encode the batch in parallel and write it in order.
+    const BATCH: usize = 64;
+    let need = max_scanline_bytes(n_len);
+    let mut start = header_end;
+    let mut base = 0u64; // file offset of buf[0]
+    let mut eof = false;
+    let mut raw = vec![0u8; n_len * 4 * BATCH];
+    let passthrough = matrix.is_none() && factor == 1.0;
+    let mut s = 0;
+    while s < n_scan {
+        let count = BATCH.min(n_scan - s);
+        for line in raw.chunks_exact_mut(n_len * 4).take(count) {
+            while buf.len() - start < need && !eof {
+                let n = input.read(&mut chunk).map_err(io_err)?;
+                if n == 0 {
+                    eof = true;
+                }
+                buf.extend_from_slice(&chunk[..n]);
+            }
+            let mut c = Cursor {
+                bytes: &buf[start..],
+                pos: 0,
+            };
+            let window_base = base + start as u64;
+            read_scanline(&mut c, n_len, line, s).map_err(|e| match e.position {
+                Position::Byte(b) => ImageError {
+                    position: Position::Byte(b + window_base),
+                    ..e
+                },
+                _ => ImageError {
+                    position: Position::Scanline(s),
+                    ..e
+                },
+            })?;
+            start += c.pos;
+            if start > need.max(1 << 16) {
+                buf.drain(..start);
+                base += start as u64;
+                start = 0;
+            }
+            s += 1;
+        }
+        let encoded: Vec<Vec<u8>> = raw
+            .par_chunks_exact(n_len * 4)
+            .take(count)
+            .map(|line| {
+                let pixels: Vec<[u8; 4]> = line
+                    .chunks_exact(4)
+                    .map(|q| {
+                        let q = [q[0], q[1], q[2], q[3]];
+                        if passthrough {
+                            return q;
+                        }
+                        let mut v = rgbe_to_float(q);
+                        if let Some(m) = &matrix {
+                            let t = m.apply([v[0] as f64, v[1] as f64, v[2] as f64]);
+                            v = [t[0] as f32, t[1] as f32, t[2] as f32];
+                        }
+                        if factor != 1.0 {
+                            v = v.map(|c| (c as f64 * factor) as f32);
+                        }
+                        float_to_rgbe(v)
+                    })
+                    .collect();
+                let mut out = Vec::with_capacity(n_len * 4);
+                encode_scanline(&pixels, options.encoding, &mut out);
+                out
+            })
+            .collect();
+        for e in encoded {
+            output.write_all(&e).map_err(io_err)?;
+        }
+    }
+    output.flush().map_err(io_err)?;
+    Ok((hd.width, hd.height))
 }
 
 #[cfg(test)]
@@ -858,6 +1119,64 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("header line 2"));
+    }
+
+    #[test]
+    fn streaming_matches_whole_image_conversion() {
+        let mut img = test_image(45, 9);
+        img.header = vec!["origin".into()];
+        for bits in [4u8, 0, 3, 7] {
+            let o = Orientation {
+                x_major: bits & 1 != 0,
+                major_positive: bits & 2 != 0,
+                minor_positive: bits & 4 != 0,
+            };
+            let opts = WriteOptions {
+                orientation: o,
+                ..Default::default()
+            };
+            let file = encode(&img, &opts).unwrap();
+            // Pass-through keeps pixels bit for bit.
+            let mut out = Vec::new();
+            stream_convert(&file[..], &mut out, &StreamEdit::default(), &opts).unwrap();
+            let (a, _) = decode(&file).unwrap();
+            let (b, _) = decode(&out).unwrap();
+            assert_eq!(a.data(), b.data());
+            assert_eq!(b.header, vec!["origin".to_string()]);
+            // Exposure and XYZ conversion agree with the in-memory path.
+            let edit = StreamEdit {
+                exposure: 2.0,
+                target: Some(Colorimetry::Xyz),
+                extra_header: vec!["candela convert".into()],
+            };
+            let mut out = Vec::new();
+            stream_convert(&file[..], &mut out, &edit, &opts).unwrap();
+            let (b, _) = decode(&out).unwrap();
+            let mut want = a.clone();
+            want.convert_colorimetry(Colorimetry::Xyz).unwrap();
+            want.apply_exposure(2.0);
+            let (want, _) = decode(&encode(&want, &opts).unwrap()).unwrap();
+            assert_eq!(b.data(), want.data());
+            assert_eq!(b.exposure, 2.0);
+            assert_eq!(b.colorimetry, Colorimetry::Xyz);
+        }
+        // Truncated input is an error naming a byte offset, not a panic.
+        let file = encode(&img, &WriteOptions::default()).unwrap();
+        let e = stream_convert(
+            &file[..file.len() - 10],
+            Vec::new(),
+            &StreamEdit::default(),
+            &WriteOptions::default(),
+        )
+        .unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Truncated);
+        assert!(stream_convert(
+            &b"junk"[..],
+            Vec::new(),
+            &StreamEdit::default(),
+            &WriteOptions::default()
+        )
+        .is_err());
     }
 
     proptest::proptest! {
