@@ -705,7 +705,9 @@ fn write_header(h: &HeaderFields, options: &WriteOptions, out: &mut Vec<u8>) {
     };
     out.extend_from_slice(b"#?RADIANCE\n");
     for line in h.lines {
-        if line.contains('\n') || line.is_empty() {
+        // One SOFTWARE= line: ours replaces the one a previous writer left.
+        let replaced = !options.software.is_empty() && line.starts_with("SOFTWARE=");
+        if line.contains('\n') || line.is_empty() || replaced {
             continue;
         }
         out.extend_from_slice(line.as_bytes());
@@ -1142,7 +1144,7 @@ mod tests {
             let (a, _) = decode(&file).unwrap();
             let (b, _) = decode(&out).unwrap();
             assert_eq!(a.data(), b.data());
-            assert_eq!(b.header, vec!["origin".to_string()]);
+            assert_eq!(b.header, vec!["origin".to_string(), format!("SOFTWARE={}", opts.software)]);
             // Exposure and XYZ conversion agree with the in-memory path.
             let edit = StreamEdit {
                 exposure: 2.0,
