@@ -22,6 +22,16 @@ cargo test --workspace --release
 step "build the release binary and example drivers for the conformance suite"
 cargo build --workspace --release --bins --examples
 
+if ! command -v tiffinfo >/dev/null 2>&1; then
+    step "apt-get install libtiff-tools (libtiff referee for the TIFF conformance tests)"
+    if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtiff-tools >/dev/null
+    else
+        echo "test.sh: tiffinfo not found and cannot install libtiff-tools (needs root and apt-get); the libtiff checks will be skipped" >&2
+    fi
+fi
+
 step "Python venv with the referees (conformance/requirements.txt)"
 if [ ! -x .venv/bin/python ]; then
     "$PYTHON" -m venv .venv

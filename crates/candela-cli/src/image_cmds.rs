@@ -33,7 +33,9 @@ pub struct ConvertArgs {
     /// Output format (default: from the extension).
     #[arg(long)]
     format: Option<String>,
-    /// Format-specific compression (Radiance: rle, flat, old).
+    /// Format-specific encoding: Radiance rle|flat|old; TIFF logluv|logluv24|logl16|float|
+    /// half|uint16|uint8; OpenEXR [float-|half-]zip|piz|rle|zips|none; PFM little|big;
+    /// PNG 8|16.
     #[arg(long)]
     compression: Option<String>,
     /// Multiply pixel values by this factor (recorded as EXPOSURE).
@@ -42,6 +44,12 @@ pub struct ConvertArgs {
     /// Change exposure by this many stops (factor 2^S).
     #[arg(long, allow_negative_numbers = true)]
     stops: Option<f64>,
+    /// LDR output (PNG, JPEG): scale so the 99th percentile of max(R, G, B) maps to 1.
+    #[arg(long)]
+    auto_exposure: bool,
+    /// JPEG quality, 1..100.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=100))]
+    quality: Option<u8>,
     /// Output colour channels: an RGB space name (radiance, srgb, rec2020, acescg, ...)
     /// or xyz. A `.xyze` output defaults to xyz.
     #[arg(long)]
@@ -206,11 +214,13 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
     };
     let argv: Vec<String> = std::env::args().collect();
     let provenance = argv.join(" ");
-    let spec = WriteSpec::for_path(
+    let mut spec = WriteSpec::for_path(
         &args.output,
         args.format.as_deref(),
         args.compression.as_deref(),
     )?;
+    spec.auto_exposure = args.auto_exposure;
+    spec.quality = args.quality;
 
     // Radiance to Radiance streams scanline by scanline: memory stays proportional to the
     // width, so pictures larger than memory convert.

@@ -7,23 +7,40 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{ErrorKind, ImageError, Position, Result};
 use crate::image::Image;
-use crate::radiance;
+use crate::{ldr, openexr, pfm, radiance, tiff};
 
 /// The file formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Format {
     /// Radiance RGBE / XYZE picture (`.hdr`, `.pic`, `.rgbe`, `.xyze`).
+    #[default]
     Radiance,
+    /// TIFF: LogLuv 32/24, LogL16, float, 16- and 8-bit integer (`.tif`, `.tiff`).
+    Tiff,
+    /// OpenEXR (`.exr`).
+    OpenExr,
+    /// Portable float map (`.pfm`).
+    Pfm,
+    /// PNG, 8 or 16 bit, sRGB (`.png`).
+    Png,
+    /// JPEG, sRGB (`.jpg`, `.jpeg`).
+    Jpeg,
 }
 
 /// The names [`Format::from_name`] understands.
-pub const FORMAT_NAMES: &str = "hdr (Radiance RGBE/XYZE)";
+pub const FORMAT_NAMES: &str =
+    "hdr/pic/xyze (Radiance), tif/tiff (LogLuv, float), exr (OpenEXR), pfm, png, jpg/jpeg";
 
 impl Format {
     /// Short name.
     pub fn name(self) -> &'static str {
         match self {
             Format::Radiance => "radiance",
+            Format::Tiff => "tiff",
+            Format::OpenExr => "openexr",
+            Format::Pfm => "pfm",
+            Format::Png => "png",
+            Format::Jpeg => "jpeg",
         }
     }
 
@@ -37,6 +54,11 @@ impl Format {
     pub fn from_name(name: &str) -> Result<Format> {
         match name.to_ascii_lowercase().as_str() {
             "hdr" | "pic" | "rgbe" | "xyze" | "radiance" => Ok(Format::Radiance),
+            "tif" | "tiff" | "logluv" => Ok(Format::Tiff),
+            "exr" | "openexr" => Ok(Format::OpenExr),
+            "pfm" => Ok(Format::Pfm),
+            "png" => Ok(Format::Png),
+            "jpg" | "jpeg" => Ok(Format::Jpeg),
             other => Err(ImageError::new(
                 ErrorKind::Unsupported,
                 format!("unknown image format '{other}' (known: {FORMAT_NAMES})"),
@@ -48,9 +70,20 @@ impl Format {
     /// The format of file contents, from their first bytes.
     pub fn detect(bytes: &[u8]) -> Option<Format> {
         if radiance::sniff(bytes) {
-            return Some(Format::Radiance);
+            Some(Format::Radiance)
+        } else if tiff::sniff(bytes) {
+            Some(Format::Tiff)
+        } else if openexr::sniff(bytes) {
+            Some(Format::OpenExr)
+        } else if pfm::sniff(bytes) {
+            Some(Format::Pfm)
+        } else {
+            match ldr::detect(bytes) {
+                Some(ldr::LdrFormat::Png) => Some(Format::Png),
+                Some(ldr::LdrFormat::Jpeg) => Some(Format::Jpeg),
+                None => None,
+            }
         }
-        None
     }
 }
 
@@ -67,8 +100,15 @@ pub struct Decoded {
 
 /// Decode file contents of any known format.
 pub fn decode(bytes: &[u8]) -> Result<Decoded> {
-    match Format::detect(bytes) {
-        Some(Format::Radiance) => {
+    let format = Format::detect(bytes).ok_or_else(|| {
+        ImageError::new(
+            ErrorKind::BadMagic,
+            format!("not an image in a known format ({FORMAT_NAMES})"),
+            Position::Byte(0),
+        )
+    })?;
+    let (image, encoding) = match format {
+        Format::Radiance => {
             let (image, info) = radiance::decode(bytes)?;
             let fmt = match info.format {
                 radiance::PixelFormat::Rgbe => "32-bit_rle_rgbe",
@@ -77,18 +117,58 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
             let res = info
                 .orientation
                 .resolution_line(image.width(), image.height());
-            Ok(Decoded {
-                encoding: format!("{fmt}, {:?} scanlines, {res}", info.encoding),
-                image,
-                format: Format::Radiance,
-            })
+            let text = format!("{fmt}, {:?} scanlines, {res}", info.encoding);
+            (image, text)
         }
-        None => Err(ImageError::new(
-            ErrorKind::BadMagic,
-            format!("not an image in a known format ({FORMAT_NAMES})"),
-            Position::Byte(0),
-        )),
-    }
+        Format::Tiff => {
+            let (image, info) = tiff::decode(bytes)?;
+            let mut text = format!(
+                "{:?}, compression {:?}, {:?}",
+                info.encoding, info.compression, info.byte_order
+            );
+            if let Some(st) = info.stonits {
+                text.push_str(&format!(", STONITS {st}"));
+            }
+            (image, text)
+        }
+        Format::OpenExr => {
+            let (image, info) = openexr::decode(bytes)?;
+            let text = format!(
+                "{} {}, channels {}, {:?}",
+                if info.tiled { "tiled" } else { "scanline" },
+                info.compression,
+                info.channels.join(","),
+                info.sample_types
+            );
+            (image, text)
+        }
+        Format::Pfm => {
+            let (image, info) = pfm::decode(bytes)?;
+            let text = format!(
+                "{}, {:?} endian, scale {}",
+                if info.grey { "Pf grey" } else { "PF colour" },
+                info.endian,
+                info.scale
+            );
+            (image, text)
+        }
+        Format::Png | Format::Jpeg => {
+            let (image, info) = ldr::decode(bytes)?;
+            let text = format!(
+                "{}-bit, transfer {:?} ({:?}){}",
+                info.bit_depth,
+                info.transfer,
+                info.tag,
+                if info.alpha { ", alpha" } else { "" }
+            );
+            (image, text)
+        }
+    };
+    Ok(Decoded {
+        image,
+        format,
+        encoding,
+    })
 }
 
 /// Read and decode a file; `-` reads standard input.
@@ -106,12 +186,19 @@ pub fn read(path: &Path) -> Result<Decoded> {
 }
 
 /// How to write a file.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct WriteSpec {
     /// Container format.
     pub format: Format,
-    /// Format-specific compression / encoding name (e.g. `rle`, `flat` for Radiance).
+    /// Format-specific compression / encoding name: Radiance `rle`, `flat`, `old`; TIFF
+    /// `logluv` (32-bit, default), `logluv24`, `logl16`, `float`, `half`, `uint16`,
+    /// `uint8`; OpenEXR `[float-|half-]zip|piz|rle|zips|none`; PFM `little`, `big`;
+    /// PNG `8`, `16`.
     pub compression: Option<String>,
+    /// LDR output: scale so the 99th percentile of max(R, G, B) is 1 first.
+    pub auto_exposure: bool,
+    /// JPEG quality 1..100.
+    pub quality: Option<u8>,
 }
 
 impl WriteSpec {
@@ -138,6 +225,7 @@ impl WriteSpec {
         Ok(WriteSpec {
             format,
             compression: compression.map(str::to_string),
+            ..Default::default()
         })
     }
 }
@@ -158,11 +246,21 @@ pub fn radiance_encoding(name: Option<&str>) -> Result<radiance::Encoding> {
     })
 }
 
+fn bad_compression(format: Format, name: &str, known: &str) -> ImageError {
+    ImageError::new(
+        ErrorKind::CannotEncode,
+        format!("{} compression '{name}' (use {known})", format.name()),
+        Position::None,
+    )
+}
+
 /// Encode an image to bytes.
 pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
+    let comp = spec.compression.as_deref().map(str::to_ascii_lowercase);
+    let comp = comp.as_deref();
     match spec.format {
         Format::Radiance => {
-            let encoding = radiance_encoding(spec.compression.as_deref())?;
+            let encoding = radiance_encoding(comp)?;
             radiance::encode(
                 img,
                 &radiance::WriteOptions {
@@ -170,6 +268,112 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
                     ..Default::default()
                 },
             )
+        }
+        Format::Tiff => {
+            use tiff::TiffEncoding as E;
+            let grey = img.channels() == crate::image::Channels::Y;
+            let encoding = match comp {
+                None if grey => E::LogL16,
+                None | Some("logluv") | Some("logluv32") | Some("sgilog") => E::LogLuv32,
+                Some("logluv24") | Some("sgilog24") => E::LogLuv24,
+                Some("logl16") | Some("logl") => E::LogL16,
+                Some("float") | Some("float32") | Some("none") => E::Float32,
+                Some("half") | Some("float16") => E::Float16,
+                Some("uint16") | Some("16") => E::Uint16,
+                Some("uint8") | Some("8") => E::Uint8,
+                Some(other) => {
+                    return Err(bad_compression(
+                        spec.format,
+                        other,
+                        "logluv, logluv24, logl16, float, half, uint16, uint8",
+                    ))
+                }
+            };
+            tiff::encode(
+                img,
+                &tiff::TiffWriteOptions {
+                    encoding,
+                    ..Default::default()
+                },
+            )
+        }
+        Format::OpenExr => {
+            let name = comp.unwrap_or("float-zip");
+            let (pixel, method) = match name.split_once('-') {
+                Some((p, m)) => (p, m),
+                None => ("float", name),
+            };
+            let pixel_type = match pixel {
+                "float" => openexr::PixelType::Float,
+                "half" => openexr::PixelType::Half,
+                _ => {
+                    return Err(bad_compression(
+                        spec.format,
+                        name,
+                        "[float-|half-]zip|piz|rle|zips|none",
+                    ))
+                }
+            };
+            let compression = match method {
+                "zip" => openexr::Compression::Zip,
+                "piz" => openexr::Compression::Piz,
+                "rle" => openexr::Compression::Rle,
+                "zips" => openexr::Compression::Zips,
+                "none" => openexr::Compression::None,
+                _ => {
+                    return Err(bad_compression(
+                        spec.format,
+                        name,
+                        "[float-|half-]zip|piz|rle|zips|none",
+                    ))
+                }
+            };
+            openexr::encode(
+                img,
+                &openexr::WriteOptions {
+                    pixel_type,
+                    compression,
+                    ..Default::default()
+                },
+            )
+        }
+        Format::Pfm => {
+            let endian = match comp {
+                None | Some("little") | Some("le") => pfm::Endian::Little,
+                Some("big") | Some("be") => pfm::Endian::Big,
+                Some(other) => return Err(bad_compression(spec.format, other, "little, big")),
+            };
+            pfm::encode(
+                img,
+                &pfm::WriteOptions {
+                    endian,
+                    ..Default::default()
+                },
+            )
+        }
+        Format::Png | Format::Jpeg => {
+            let encoding = match (spec.format, comp) {
+                (Format::Jpeg, None) => ldr::LdrEncoding::Jpeg,
+                (Format::Png, None | Some("8")) => ldr::LdrEncoding::Png8,
+                (Format::Png, Some("16")) => ldr::LdrEncoding::Png16,
+                (_, Some(other)) => {
+                    return Err(bad_compression(
+                        spec.format,
+                        other,
+                        "8 or 16 for PNG, none for JPEG",
+                    ))
+                }
+                _ => unreachable!("only PNG and JPEG reach here"),
+            };
+            let mut options = ldr::WriteOptions {
+                encoding,
+                auto_exposure: spec.auto_exposure,
+                ..Default::default()
+            };
+            if let Some(q) = spec.quality {
+                options.quality = q;
+            }
+            ldr::encode(img, &options)
         }
     }
 }

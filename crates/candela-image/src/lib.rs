@@ -6,8 +6,12 @@ pub mod compare;
 pub mod error;
 pub mod image;
 pub mod io;
+pub mod ldr;
+pub mod openexr;
+pub mod pfm;
 pub mod radiance;
 pub mod stats;
+pub mod tiff;
 
 pub use error::{ErrorKind, ImageError, Position, Result};
 pub use image::{Channels, Colorimetry, Image, MAX_DIMENSION, MAX_PIXELS};

@@ -1144,7 +1144,10 @@ mod tests {
             let (a, _) = decode(&file).unwrap();
             let (b, _) = decode(&out).unwrap();
             assert_eq!(a.data(), b.data());
-            assert_eq!(b.header, vec!["origin".to_string(), format!("SOFTWARE={}", opts.software)]);
+            assert_eq!(
+                b.header,
+                vec!["origin".to_string(), format!("SOFTWARE={}", opts.software)]
+            );
             // Exposure and XYZ conversion agree with the in-memory path.
             let edit = StreamEdit {
                 exposure: 2.0,

@@ -46,7 +46,7 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
             &img,
             WriteSpec {
                 format: Format::Radiance,
-                compression: None,
+                ..Default::default()
             },
         ),
         (
@@ -55,6 +55,7 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
             WriteSpec {
                 format: Format::Radiance,
                 compression: Some("flat".into()),
+                ..Default::default()
             },
         ),
         (
@@ -63,6 +64,7 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
             WriteSpec {
                 format: Format::Radiance,
                 compression: Some("old".into()),
+                ..Default::default()
             },
         ),
         (
@@ -70,12 +72,49 @@ fn corpus() -> Vec<(String, Vec<u8>)> {
             &xyz,
             WriteSpec {
                 format: Format::Radiance,
-                compression: None,
+                ..Default::default()
             },
         ),
     ] {
         files.push((name.to_string(), io::encode(image, &spec).unwrap()));
     }
+    for (name, format, compression) in [
+        ("logluv32.tif", Format::Tiff, "logluv"),
+        ("logluv24.tif", Format::Tiff, "logluv24"),
+        ("float.tif", Format::Tiff, "float"),
+        ("uint16.tif", Format::Tiff, "uint16"),
+        ("zip.exr", Format::OpenExr, "float-zip"),
+        ("piz.exr", Format::OpenExr, "half-piz"),
+        ("rle.exr", Format::OpenExr, "half-rle"),
+        ("little.pfm", Format::Pfm, "little"),
+        ("big.pfm", Format::Pfm, "big"),
+        ("a.png", Format::Png, "16"),
+    ] {
+        let spec = WriteSpec {
+            format,
+            compression: Some(compression.into()),
+            ..Default::default()
+        };
+        files.push((name.to_string(), io::encode(&img, &spec).unwrap()));
+    }
+    let grey = Image::from_data(
+        13,
+        5,
+        Channels::Y,
+        (0..65).map(|i| i as f32 * 0.1).collect(),
+    )
+    .unwrap();
+    let spec = WriteSpec {
+        format: Format::Tiff,
+        compression: Some("logl16".into()),
+        ..Default::default()
+    };
+    files.push(("logl16.tif".into(), io::encode(&grey, &spec).unwrap()));
+    let jpeg = WriteSpec {
+        format: Format::Jpeg,
+        ..Default::default()
+    };
+    files.push(("a.jpg".into(), io::encode(&img, &jpeg).unwrap()));
     files
 }
 
