@@ -142,25 +142,21 @@ fn numbers(text: &str) -> Option<Vec<f64>> {
 #[inline]
 pub fn float_to_rgbe(c: [f32; 3]) -> [u8; 4] {
     // NaN and negatives become 0 (`f32::max` returns the other operand for NaN).
-    let r = c[0].max(0.0) as f64;
-    let g = c[1].max(0.0) as f64;
-    let b = c[2].max(0.0) as f64;
+    let (r, g, b) = (c[0].max(0.0), c[1].max(0.0), c[2].max(0.0));
     let d = r.max(g).max(b);
-    if d <= 1e-32 {
+    // Radiance compares in double precision.
+    if (d as f64) <= 1e-32 {
         return [0, 0, 0, 0];
     }
     if !d.is_finite() {
         return [255, 255, 255, 255];
     }
-    // Radiance: d = frexp(d, &e) * 256 / d, which is exactly 2^(8 - e); d is a normal
-    // double here (it came from an f32 above 1e-32), so e comes from its exponent bits.
-    let e = ((d.to_bits() >> 52) & 0x7ff) as i32 - 1022;
-    let exp = e + 128;
-    if exp > 255 {
-        return [255, 255, 255, 255];
-    }
-    let k = f64::from_bits(((1023 + 8 - e) as u64) << 52);
-    [(r * k) as u8, (g * k) as u8, (b * k) as u8, exp as u8]
+    // Radiance: d = frexp(d, &e) * 256 / d, which is exactly 2^(8 - e). d is a normal f32
+    // here (above 1e-32), so e comes from its exponent bits, and the products r * 2^(8-e)
+    // are exact in f32 as they are in Radiance's double arithmetic.
+    let e = ((d.to_bits() >> 23) & 0xff) as i32 - 126;
+    let k = f32::from_bits(((127 + 8 - e) as u32) << 23);
+    [(r * k) as u8, (g * k) as u8, (b * k) as u8, (e + 128) as u8]
 }
 
 /// frexp for positive finite normal or subnormal doubles: d = m · 2^e, m in [0.5, 1).
@@ -177,19 +173,36 @@ fn frexp(d: f64) -> (f64, i32) {
     (m, e)
 }
 
+/// 2^(e - 136) for every exponent byte e (entry 0 unused), as exact f32 bit patterns.
+const EXPONENT_SCALE: [f32; 256] = {
+    let mut t = [0f32; 256];
+    let mut e = 1;
+    while e < 256 {
+        let p = e as i32 - 136; // -135 ..= 119
+        t[e] = if p >= -126 {
+            f32::from_bits(((p + 127) as u32) << 23)
+        } else {
+            f32::from_bits(1u32 << (p + 149))
+        };
+        e += 1;
+    }
+    t
+};
+
 /// The colour of RGBE bytes, as Radiance's `colr_color` gives it: (m + 0.5) · 2^(e-136).
 #[inline]
 pub fn rgbe_to_float(p: [u8; 4]) -> [f32; 3] {
     if p[3] == 0 {
         return [0.0; 3];
     }
-    // 2^(e - 136) exactly, built from its bits (e - 136 lies in -135..=119, inside the
-    // normal f64 range).
-    let f = f64::from_bits(((p[3] as i64 - 136 + 1023) as u64) << 52);
+    // 2^(e - 136) is exact in f32 for every e in 1..=255 (down to the subnormal 2^-135),
+    // and (m + 0.5) has 9 significant bits, so one f32 multiply rounds the exact product
+    // just as Radiance's double product stored into a float does.
+    let k = EXPONENT_SCALE[p[3] as usize];
     [
-        ((p[0] as f64 + 0.5) * f) as f32,
-        ((p[1] as f64 + 0.5) * f) as f32,
-        ((p[2] as f64 + 0.5) * f) as f32,
+        (p[0] as f32 + 0.5) * k,
+        (p[1] as f32 + 0.5) * k,
+        (p[2] as f32 + 0.5) * k,
     ]
 }
 
