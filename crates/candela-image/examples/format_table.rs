@@ -106,8 +106,8 @@ fn main() {
         ),
         ("PFM (float RGB)", Format::Pfm, None, Colorimetry::srgb()),
     ];
-    println!("| encoding | bytes/pixel | luminance error median / 99% / max | ΔE00 99% | pixels ΔE00 > 1 | encode Mpixel/s | decode Mpixel/s |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| encoding | bytes/pixel | sweep within 1% | luminance error median / 99% / max | ΔE00 99% | pixels ΔE00 > 1 | encode Mpixel/s | decode Mpixel/s |");
+    println!("|---|---|---|---|---|---|---|---|");
     let pixels = (reference.width() * reference.height()) as f64;
     for (name, format, comp, colorimetry) in cases {
         let mut img = reference.clone();
@@ -142,6 +142,7 @@ fn main() {
                 DeltaE::Ciede2000.between(xyz_to_lab(*a, white), xyz_to_lab(*b, white))
             })
             .collect();
+        let within = lum_err.iter().filter(|&&e| e < 0.01).count() as f64 / pixels * 100.0;
         let over = de.iter().filter(|&&d| d > 1.0).count() as f64 / pixels * 100.0;
         let fmt_err = |e: f64| {
             if e >= 0.01 {
@@ -154,8 +155,9 @@ fn main() {
         let p99 = percentile(&mut lum_err, 99.0);
         let max = lum_err.iter().cloned().fold(0.0, f64::max);
         println!(
-            "| {name} | {:.2} | {} / {} / {} | {:.2} | {:.1}% | {:.0} | {:.0} |",
+            "| {name} | {:.2} | {:.1}% | {} / {} / {} | {:.2} | {:.1}% | {:.0} | {:.0} |",
             bytes.len() as f64 / pixels,
+            within,
             fmt_err(med),
             fmt_err(p99),
             fmt_err(max),
