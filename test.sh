@@ -40,7 +40,8 @@ fi
 
 step "pytest conformance/"
 set +e
-CANDELA_BIN="$PWD/target/release/candela" CANDELA_EXAMPLES="$PWD/target/release/examples" \
+TARGET_DIR=${CARGO_TARGET_DIR:-$PWD/target}
+CANDELA_BIN="$TARGET_DIR/release/candela" CANDELA_EXAMPLES="$TARGET_DIR/release/examples" \
     .venv/bin/python -m pytest conformance/ -q
 status=$?
 set -e
