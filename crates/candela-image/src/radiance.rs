@@ -295,6 +295,40 @@ fn parse_resolution(line: &str, position: Position) -> Result<(Orientation, u32,
     ))
 }
 
+/// The end offset of a valid new-RLE scanline of `n` pixels starting at `pos`, or None
+/// when it is not a run-length scanline or its codes are not valid.
+fn rle_scanline_end(bytes: &[u8], pos: usize, n: usize) -> Option<usize> {
+    match bytes.get(pos..pos + 4) {
+        Some(&[2, 2, hi, lo])
+            if (MIN_RLE_WIDTH..=MAX_RLE_WIDTH).contains(&n)
+                && hi & 0x80 == 0
+                && ((hi as usize) << 8 | lo as usize) == n => {}
+        _ => return None,
+    }
+    let mut p = pos + 4;
+    for _ in 0..4 {
+        let mut i = 0;
+        while i < n {
+            let code = *bytes.get(p)? as usize;
+            p += 1;
+            if code > 128 {
+                i += code - 128;
+                p += 1;
+            } else {
+                if code == 0 {
+                    return None;
+                }
+                i += code;
+                p += code;
+            }
+            if i > n {
+                return None;
+            }
+        }
+    }
+    (p <= bytes.len()).then_some(p)
+}
+
 /// Decode one scanline of `n` pixels into `out` (4 bytes per pixel); returns the
 /// encoding it used.
 fn read_scanline(c: &mut Cursor, n: usize, out: &mut [u8], s: usize) -> Result<Encoding> {
@@ -529,32 +563,58 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
     let (w, h) = (width as usize, height as usize);
     let (n_scan, n_len) = if orientation.x_major { (w, h) } else { (h, w) };
 
-    // Decode scanlines sequentially into RGBE bytes (runs make offsets unknown until read).
-    let mut raw = vec![0u8; w * h * 4];
+    // Find where each scanline starts: run-length scanlines are walked code by code
+    // (cheap: a literal block is skipped whole); any other scanline, or one whose codes
+    // are bad, is decoded here so that its exact error is reported.
+    let mut bounds = Vec::with_capacity(n_scan);
     let mut encoding = None;
-    for (s, line) in raw.chunks_exact_mut(n_len * 4).enumerate() {
-        let e = read_scanline(&mut c, n_len, line, s).map_err(|e| match e.position {
-            Position::None => ImageError {
-                position: Position::Scanline(s),
-                ..e
-            },
-            _ => e,
-        })?;
-        encoding.get_or_insert(e);
+    let mut scratch = vec![0u8; n_len * 4];
+    for s in 0..n_scan {
+        let start = c.pos;
+        if let Some(end) = rle_scanline_end(c.bytes, start, n_len) {
+            c.pos = end;
+            encoding.get_or_insert(Encoding::NewRle);
+        } else {
+            let e =
+                read_scanline(&mut c, n_len, &mut scratch, s).map_err(|e| match e.position {
+                    Position::None => ImageError {
+                        position: Position::Scanline(s),
+                        ..e
+                    },
+                    _ => e,
+                })?;
+            encoding.get_or_insert(e);
+        }
+        bounds.push((start, c.pos));
     }
-    debug_assert_eq!(raw.len(), n_scan * n_len * 4);
-
-    // Convert to floats in parallel, placing pixels in top-down order.
+    // Decode the scanlines in parallel (they were validated above) and convert them to
+    // floats in top-down order.
+    let decode_line = |s: usize, line: &mut [u8]| {
+        let (start, end) = bounds[s];
+        let mut sc = Cursor {
+            bytes: &bytes[..end],
+            pos: start,
+        };
+        read_scanline(&mut sc, n_len, line, s).map(|_| ())
+    };
     let mut data = vec![0f32; w * h * 3];
     if orientation == Orientation::STANDARD {
-        data.par_chunks_mut(w * 3)
-            .zip(raw.par_chunks(w * 4))
-            .for_each(|(row, src)| {
-                for (d, p) in row.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
+        // File scanline s is image row s: no intermediate picture.
+        data.par_chunks_mut(w * 3).enumerate().try_for_each_init(
+            || vec![0u8; n_len * 4],
+            |line, (s, row)| {
+                decode_line(s, line)?;
+                for (d, p) in row.chunks_exact_mut(3).zip(line.chunks_exact(4)) {
                     d.copy_from_slice(&rgbe_to_float([p[0], p[1], p[2], p[3]]));
                 }
-            });
+                Ok::<(), ImageError>(())
+            },
+        )?;
     } else {
+        let mut raw = vec![0u8; w * h * 4];
+        raw.par_chunks_exact_mut(n_len * 4)
+            .enumerate()
+            .try_for_each(|(s, line)| decode_line(s, line))?;
         data.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
             for x in 0..w {
                 // Find the file position of top-down (x, y).
