@@ -894,15 +894,9 @@ mod tests {
                 ..Default::default()
             };
             let good = encode(&test_image(9, 6, Channels::Rgba), &opts).unwrap();
-            let mut bytes = good.clone();
-            let mut s = seed;
-            for _ in 0..flips {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                let i = (s >> 33) as usize % bytes.len();
-                bytes[i] = (s >> 17) as u8;
-            }
-            let _ = decode(&bytes);
-            let _ = decode(&bytes[..(seed as usize) % bytes.len()]);
+            crate::test_support::for_each_mutant(&good, seed, flips, |b| {
+                let _ = decode(b);
+            });
         }
     }
 }

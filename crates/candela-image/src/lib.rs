@@ -15,3 +15,24 @@ pub mod tiff;
 
 pub use error::{ErrorKind, ImageError, Position, Result};
 pub use image::{Channels, Colorimetry, Image, MAX_DIMENSION, MAX_PIXELS};
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    //! Shared by the decoders' unit tests.
+
+    /// Call `check` on `flips` deterministic byte changes of `good` (from `seed`), and on
+    /// a truncation of it: the decoders must return errors, never panic, on both.
+    pub fn for_each_mutant(good: &[u8], seed: u64, flips: usize, mut check: impl FnMut(&[u8])) {
+        let mut bytes = good.to_vec();
+        let mut s = seed;
+        for _ in 0..flips {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let i = (s >> 33) as usize % bytes.len();
+            bytes[i] = (s >> 17) as u8;
+        }
+        check(&bytes);
+        check(&bytes[..(seed as usize) % bytes.len()]);
+    }
+}

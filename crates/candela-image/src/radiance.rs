@@ -1261,15 +1261,9 @@ mod tests {
         #[test]
         fn mutated_files_never_panic(seed in 0u64..u64::MAX, flips in 1usize..20) {
             let good = encode(&test_image(23, 4), &WriteOptions::default()).unwrap();
-            let mut bytes = good.clone();
-            let mut s = seed;
-            for _ in 0..flips {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                let i = (s >> 33) as usize % bytes.len();
-                bytes[i] = (s >> 17) as u8;
-            }
-            let _ = decode(&bytes);
-            let _ = decode(&bytes[..(seed as usize) % bytes.len()]);
+            crate::test_support::for_each_mutant(&good, seed, flips, |b| {
+                let _ = decode(b);
+            });
         }
     }
 }
