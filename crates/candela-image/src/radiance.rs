@@ -689,6 +689,23 @@ fn rle_component(bytes: &[u8], out: &mut Vec<u8>) {
         let mut beg = j;
         let mut cnt = 0;
         while beg < n {
+            // Skip eight single-byte groups at a time where no two neighbours are equal
+            // (the common case in noisy data); the groups found are the same.
+            while beg + 9 <= n {
+                let a = u64::from_le_bytes(bytes[beg..beg + 8].try_into().expect("8 bytes"));
+                let b = u64::from_le_bytes(bytes[beg + 1..beg + 9].try_into().expect("8 bytes"));
+                let x = a ^ b;
+                let has_zero_byte =
+                    x.wrapping_sub(0x0101_0101_0101_0101) & !x & 0x8080_8080_8080_8080;
+                if has_zero_byte != 0 {
+                    break;
+                }
+                beg += 8;
+            }
+            if beg >= n {
+                cnt = 0;
+                break;
+            }
             cnt = 1;
             while cnt < 127 && beg + cnt < n && bytes[beg + cnt] == bytes[beg] {
                 cnt += 1;
