@@ -155,6 +155,9 @@ pub fn float_to_rgbe(c: [f32; 3]) -> [u8; 4] {
     // here (above 1e-32), so e comes from its exponent bits, and the products r * 2^(8-e)
     // are exact in f32 as they are in Radiance's double arithmetic.
     let e = ((d.to_bits() >> 23) & 0xff) as i32 - 126;
+    if e + 128 > 255 {
+        return [255, 255, 255, 255]; // beyond the exponent byte: saturate
+    }
     let k = f32::from_bits(((127 + 8 - e) as u32) << 23);
     [(r * k) as u8, (g * k) as u8, (b * k) as u8, (e + 128) as u8]
 }
@@ -1113,6 +1116,41 @@ mod tests {
         assert_eq!(frexp(3.0), (0.75, 2));
         let (m, e) = frexp(1e-310);
         assert!((0.5..1.0).contains(&m) && e == -1029, "{m} {e}");
+    }
+
+    /// Radiance's setcolr in double precision, written out literally.
+    fn setcolr_reference(c: [f32; 3]) -> [u8; 4] {
+        let clean = |v: f32| {
+            if v.is_nan() || v <= 0.0 {
+                0.0
+            } else {
+                v as f64
+            }
+        };
+        let (r, g, b) = (clean(c[0]), clean(c[1]), clean(c[2]));
+        let d = r.max(g).max(b);
+        if d <= 1e-32 {
+            return [0, 0, 0, 0];
+        }
+        let (m, e) = frexp(d);
+        if e + 128 > 255 {
+            return [255, 255, 255, 255];
+        }
+        let k = m * 256.0 / d;
+        [(r * k) as u8, (g * k) as u8, (b * k) as u8, (e + 128) as u8]
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn integer_encoding_equals_radiance_double_arithmetic(
+            r in proptest::num::f32::ANY, g in proptest::num::f32::ANY, b in proptest::num::f32::ANY,
+            s in 0.0f32..1.0, k in -40i32..40) {
+            proptest::prop_assert_eq!(float_to_rgbe([r, g, b]), setcolr_reference([r, g, b]));
+            // Values near one another (the common case) and across the exponent range.
+            let base = 10f32.powi(k);
+            let c = [base, base * s, base * s * s];
+            proptest::prop_assert_eq!(float_to_rgbe(c), setcolr_reference(c));
+        }
     }
 
     #[test]
