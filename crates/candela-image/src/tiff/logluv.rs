@@ -608,30 +608,38 @@ mod tests {
         }
     }
 
-    #[test]
-    fn logluv32_round_trip_accuracy() {
-        let mut max_y = 0f64;
-        let mut max_uv = 0f64;
-        for i in 0..2000 {
-            let t = i as f64 / 2000.0;
-            let y = 10f64.powf(-8.0 + 16.0 * t);
-            let (u, v) = (0.05 + 0.5 * ((i * 7) % 97) as f64 / 97.0, 0.1 + 0.45 * t);
-            // XYZ from Y, u', v'.
-            let (x, yy) = (
-                9.0 * u / (6.0 * u - 16.0 * v + 12.0),
-                4.0 * v / (6.0 * u - 16.0 * v + 12.0),
-            );
+    /// Largest relative Y error and u'v' error of `codec` over (Y, u', v') samples.
+    fn max_round_trip_error(
+        samples: impl Iterator<Item = (f64, f64, f64)>,
+        codec: impl Fn([f32; 3]) -> [f32; 3],
+    ) -> (f64, f64) {
+        let (mut max_y, mut max_uv) = (0f64, 0f64);
+        for (y, u, v) in samples {
+            let d = 6.0 * u - 16.0 * v + 12.0;
+            let (x, yy) = (9.0 * u / d, 4.0 * v / d);
             let xyz = [
                 (x / yy * y) as f32,
                 y as f32,
                 ((1.0 - x - yy) / yy * y) as f32,
             ];
-            let back = logluv32_to_xyz(logluv32_from_xyz(xyz));
+            let back = codec(xyz);
             max_y = max_y.max((back[1] as f64 / xyz[1] as f64 - 1.0).abs());
             let s = back[0] as f64 + 15.0 * back[1] as f64 + 3.0 * back[2] as f64;
             let (bu, bv) = (4.0 * back[0] as f64 / s, 9.0 * back[1] as f64 / s);
             max_uv = max_uv.max((bu - u).abs().max((bv - v).abs()));
         }
+        (max_y, max_uv)
+    }
+
+    #[test]
+    fn logluv32_round_trip_accuracy() {
+        let samples = (0..2000).map(|i| {
+            let t = i as f64 / 2000.0;
+            let u = 0.05 + 0.5 * ((i * 7) % 97) as f64 / 97.0;
+            (10f64.powf(-8.0 + 16.0 * t), u, 0.1 + 0.45 * t)
+        });
+        let (max_y, max_uv) =
+            max_round_trip_error(samples, |c| logluv32_to_xyz(logluv32_from_xyz(c)));
         // Half a step of 2^(1/256) (0.27 %), half of 1/410 in u' and v'.
         assert!(max_y < 0.00136, "{max_y}");
         assert!(max_uv < 0.5 / 410.0 + 1e-6, "{max_uv}");
@@ -639,28 +647,14 @@ mod tests {
 
     #[test]
     fn logluv24_round_trip_accuracy() {
-        let mut max_y = 0f64;
-        let mut max_uv = 0f64;
-        for i in 0..2000 {
+        // Chromaticities well inside the gamut: around the white point.
+        let samples = (0..2000).map(|i| {
             let t = i as f64 / 2000.0;
-            let y = 10f64.powf(-3.5 + 4.6 * t);
-            // Chromaticities well inside the gamut: around the white point.
-            let (u, v) = (0.16 + 0.12 * ((i * 7) % 97) as f64 / 97.0, 0.38 + 0.12 * t);
-            let (x, yy) = (
-                9.0 * u / (6.0 * u - 16.0 * v + 12.0),
-                4.0 * v / (6.0 * u - 16.0 * v + 12.0),
-            );
-            let xyz = [
-                (x / yy * y) as f32,
-                y as f32,
-                ((1.0 - x - yy) / yy * y) as f32,
-            ];
-            let back = logluv24_to_xyz(logluv24_from_xyz(xyz));
-            max_y = max_y.max((back[1] as f64 / xyz[1] as f64 - 1.0).abs());
-            let s = back[0] as f64 + 15.0 * back[1] as f64 + 3.0 * back[2] as f64;
-            let (bu, bv) = (4.0 * back[0] as f64 / s, 9.0 * back[1] as f64 / s);
-            max_uv = max_uv.max((bu - u).abs().max((bv - v).abs()));
-        }
+            let u = 0.16 + 0.12 * ((i * 7) % 97) as f64 / 97.0;
+            (10f64.powf(-3.5 + 4.6 * t), u, 0.38 + 0.12 * t)
+        });
+        let (max_y, max_uv) =
+            max_round_trip_error(samples, |c| logluv24_to_xyz(logluv24_from_xyz(c)));
         // Half a step of 2^(1/64) (1.1 %), half a 0.0035 cell.
         assert!(max_y < 0.0055, "{max_y}");
         assert!(max_uv < 0.5 * 0.0035 + 1e-6, "{max_uv}");
