@@ -72,6 +72,20 @@ def candela_bin() -> Path:
     return path
 
 
+def example_binary(name: str) -> Path:
+    """Path of a candela-image example driver: from CANDELA_EXAMPLES (set by ./test.sh,
+    which builds them all), else built here."""
+    env_dir = os.environ.get("CANDELA_EXAMPLES")
+    if env_dir:
+        return Path(env_dir) / name
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "candela-image", "--example", name],
+                   cwd=ROOT, check=True)
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    if not target.is_absolute():
+        target = ROOT / target
+    return target / "release" / "examples" / name
+
+
 def _send(bin_path: Path, requests: list[dict], timeout: float = 120.0) -> list[dict]:
     lines = "".join(json.dumps(r, allow_nan=True) + "\n" for r in requests)
     proc = subprocess.run(

@@ -34,6 +34,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import example_binary
+
 import colour
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -56,18 +58,7 @@ HALF_MAX = 65504.0
 @pytest.fixture(scope="session")
 def tool():
     """The example binary crates/candela-image/examples/format_roundtrip.rs."""
-    env_dir = os.environ.get("CANDELA_EXAMPLES")
-    if env_dir:
-        return Path(env_dir) / "format_roundtrip"
-    subprocess.run(
-        ["cargo", "build", "--release", "-q", "-p", "candela-image", "--example", "format_roundtrip"],
-        cwd=ROOT,
-        check=True,
-    )
-    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    if not target.is_absolute():
-        target = ROOT / target
-    return target / "release" / "examples" / "format_roundtrip"
+    return example_binary("format_roundtrip")
 
 
 def run(tool, *args, ok=True):

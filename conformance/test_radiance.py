@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import example_binary
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -33,12 +35,7 @@ def radiance_bin():
 
 @pytest.fixture(scope="session")
 def rgbe_tool():
-    env_bin = os.environ.get("CANDELA_EXAMPLES")
-    if env_bin:
-        return Path(env_bin) / "rgbe_tool"
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "candela-image", "--example", "rgbe_tool"],
-                   cwd=ROOT, check=True)
-    return ROOT / "target" / "release" / "examples" / "rgbe_tool"
+    return example_binary("rgbe_tool")
 
 
 def run(cmd, **kw):

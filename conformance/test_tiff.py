@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import example_binary
+
 ROOT = Path(__file__).resolve().parent.parent
 
 TAG_IMAGEWIDTH = 256
@@ -53,18 +55,7 @@ FMT_FLOAT, FMT_16BIT, FMT_RAW = 0, 1, 2
 @pytest.fixture(scope="session")
 def tiff_tool():
     """The example binary crates/candela-image/examples/tiff_roundtrip.rs."""
-    env_dir = os.environ.get("CANDELA_EXAMPLES")
-    if env_dir:
-        return Path(env_dir) / "tiff_roundtrip"
-    subprocess.run(
-        ["cargo", "build", "--release", "-q", "-p", "candela-image", "--example", "tiff_roundtrip"],
-        cwd=ROOT,
-        check=True,
-    )
-    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    if not target.is_absolute():
-        target = ROOT / target
-    return target / "release" / "examples" / "tiff_roundtrip"
+    return example_binary("tiff_roundtrip")
 
 
 @pytest.fixture(scope="session")
