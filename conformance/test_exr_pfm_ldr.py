@@ -27,7 +27,6 @@ All random data comes from numpy Generators seeded from ``SEED``.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 from pathlib import Path
 

@@ -8,8 +8,6 @@ wheel's pvalue, ra_xyze, pfilt, getinfo).
 * Our writer produces byte for byte the scanlines Radiance writes for the same floats.
 """
 
-import os
-import shutil
 import subprocess
 from pathlib import Path
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import json
-import os
 import shutil
 import subprocess
 from pathlib import Path
