@@ -32,10 +32,20 @@ fn main() {
             // Benchmark: read the file, decode, encode, write; prints the seconds taken.
             let t = std::time::Instant::now();
             let bytes = std::fs::read(&a[2]).unwrap_or_else(|e| fail(format!("{}: {e}", a[2])));
+            let t_read = t.elapsed().as_secs_f64();
             let (img, _) = radiance::decode(&bytes).unwrap_or_else(|e| fail(format!("{}: {e}", a[2])));
+            let t_decode = t.elapsed().as_secs_f64();
             let out = radiance::encode(&img, &WriteOptions::default()).unwrap_or_else(|e| fail(e.to_string()));
+            let t_encode = t.elapsed().as_secs_f64();
             std::fs::write(&a[3], out).unwrap_or_else(|e| fail(format!("{}: {e}", a[3])));
-            println!("{}", t.elapsed().as_secs_f64());
+            let total = t.elapsed().as_secs_f64();
+            println!("{total}");
+            eprintln!(
+                "read {t_read:.3} s, decode {:.3} s, encode {:.3} s, write {:.3} s",
+                t_decode - t_read,
+                t_encode - t_decode,
+                total - t_encode
+            );
         }
         Some("encode") if a.len() >= 6 => {
             let bytes = std::fs::read(&a[2]).unwrap_or_else(|e| fail(format!("{}: {e}", a[2])));
