@@ -8,8 +8,6 @@ use candela_color::experiment::{Order, Row};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::atomic;
-
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
 fn register_font() -> Result<()> {
@@ -34,13 +32,13 @@ const SPACE_COLOURS: [RGBColor; 3] = [
 /// lighting/method case and rendering space, one panel per light-path order.
 pub fn delta_e_bars(rows: &[Row], path: &Path) -> Result<()> {
     register_font()?;
-    let temp = atomic::temp_path_for(path);
+    let temp = candela_image::io::temp_path(path);
     let drawn = draw(rows, &temp);
     if let Err(e) = drawn {
         let _ = std::fs::remove_file(&temp);
         return Err(e);
     }
-    atomic::commit(&temp, path)
+    Ok(candela_image::io::commit_temp(&temp, path)?)
 }
 
 fn draw(rows: &[Row], file: &Path) -> Result<()> {

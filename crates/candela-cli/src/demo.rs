@@ -12,7 +12,7 @@ use candela_color::experiment::{self, Order, Row};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::{atomic, chart};
+use crate::chart;
 
 /// Options of `candela demo`.
 #[derive(Debug, Args)]
@@ -77,7 +77,7 @@ fn colour(out: &std::path::Path) -> Result<()> {
 
     print!("{}", table(&rows));
     let csv_path = out.join("colour_experiment.csv");
-    atomic::write(&csv_path, csv(&rows).as_bytes())?;
+    candela_image::io::write_bytes(&csv_path, csv(&rows).as_bytes())?;
     let png_path = out.join("colour_experiment.png");
     chart::delta_e_bars(&rows, &png_path)?;
     eprintln!("wrote {} and {}", csv_path.display(), png_path.display());

@@ -3,7 +3,6 @@
 //! A thin layer over the library crates: each subcommand parses its flags, calls the
 //! library, and prints or writes the result.
 
-mod atomic;
 mod chart;
 mod color;
 mod demo;

@@ -378,13 +378,26 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
     }
 }
 
-/// The temporary name beside `target` used while writing it.
+/// The temporary name beside `target` used while writing it (hidden, and ending in the
+/// target's extension, for encoders that choose the format from the name).
 pub fn temp_path(target: &Path) -> PathBuf {
     let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    target.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+    let ext = target
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    target.with_file_name(format!(".{name}.{}.partial{ext}", std::process::id()))
+}
+
+/// Move a finished temporary file onto `target`, removing it if that fails.
+pub fn commit_temp(temp: &Path, target: &Path) -> Result<()> {
+    std::fs::rename(temp, target).map_err(|e| {
+        let _ = std::fs::remove_file(temp);
+        ImageError::io(&e).in_file(target)
+    })
 }
 
 /// Write bytes to `target` atomically, or to stdout for `-`.
