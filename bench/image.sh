@@ -4,6 +4,7 @@
 # venv with pyradiance (./test.sh creates it). Prints ratios.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. bench/common.sh
 cargo build --release -q -p candela-cli --bin candela
 cargo build --release -q -p candela-image --example rgbe_tool
 if [ ! -x .venv/bin/python ]; then
@@ -17,28 +18,11 @@ WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 cd "$WORK"
 
-# A 4096 x 4096 test picture written by Radiance: smooth gradients plus a noisy quarter.
-"$OLDPWD/.venv/bin/python" - <<'PY'
-import numpy as np
-w = h = 4096
-rng = np.random.default_rng(1)
-y, x = np.mgrid[0:h, 0:w].astype(np.float32)
-img = np.stack([(x / w) * 10, (y / h) * 5, np.full_like(x, 0.5)], -1)
-img[h // 2:, : w // 2] *= rng.uniform(0.5, 2, (h // 2, w // 2, 1)).astype(np.float32)
-img.astype("<f4").tofile("in.f32")
-PY
+# The 4096 x 4096 test picture, written by Radiance.
+test_picture "$OLDPWD/.venv/bin/python" in.f32
 "$RAD/pvalue" -r -df -h -H -y 4096 +x 4096 in.f32 > in.hdr
 rm in.f32
 
-best() {  # best wall time of 3 runs of a command, in seconds
-    local b=999
-    for _ in 1 2 3; do
-        local s e
-        s=$(date +%s.%N); "$@" >/dev/null 2>&1; e=$(date +%s.%N)
-        b=$(echo "$s $e $b" | awk '{t=$2-$1; print (t<$3)?t:$3}')
-    done
-    echo "$b"
-}
 t_raxyze=$(best "$RAD/ra_xyze" in.hdr rad.xyze)
 t_pvalue=$(best sh -c "'$RAD/pvalue' -h -H -df in.hdr | '$RAD/pvalue' -r -df -h -H -y 4096 +x 4096 > rt.hdr")
 t_ours=$(best "$TOOL" roundtrip in.hdr ours.hdr)

@@ -4,6 +4,7 @@
 # Prints the ratios (above 1: candela is faster).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. bench/common.sh
 command -v tiffcp >/dev/null || { echo "bench/tiff.sh: tiffcp not found (apt-get install libtiff-tools)" >&2; exit 1; }
 cargo build --release -q -p candela-cli --bin candela
 CANDELA=$PWD/target/release/candela
@@ -11,28 +12,16 @@ PY=$PWD/.venv/bin/python
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 cd "$WORK"
-"$PY" - <<'PY'
+test_picture "$PY" in.f32
+"$PY" -c '
 import numpy as np
-w = h = 4096
-rng = np.random.default_rng(1)
-y, x = np.mgrid[0:h, 0:w].astype(np.float32)
-img = np.stack([(x / w) * 10, (y / h) * 5, np.full_like(x, 0.5)], -1)
-img[h // 2:, : w // 2] *= rng.uniform(0.5, 2, (h // 2, w // 2, 1)).astype(np.float32)
+img = np.fromfile("in.f32", "<f4").reshape(4096, 4096, 3)
 with open("in.pfm", "wb") as f:
-    f.write(b"PF\n%d %d\n-1.0\n" % (w, h))
-    f.write(np.ascontiguousarray(img[::-1]).astype("<f4").tobytes())
-PY
+    f.write(b"PF\n4096 4096\n-1.0\n")
+    f.write(np.ascontiguousarray(img[::-1]).tobytes())
+'
 "$CANDELA" convert in.pfm logluv32.tif                 # SGILOG (32-bit LogLuv)
 tiffcp -c none logluv32.tif luv48.tif                  # libtiff: uncompressed LogLuv
-best() {
-    local b=999
-    for _ in 1 2 3; do
-        local s e
-        s=$(date +%s.%N); "$@" >/dev/null 2>&1; e=$(date +%s.%N)
-        b=$(echo "$s $e $b" | awk '{t=$2-$1; print (t<$3)?t:$3}')
-    done
-    echo "$b"
-}
 t_lib_enc=$(best tiffcp -c sgilog luv48.tif lib32.tif)
 t_lib_dec=$(best tiffcp -c none logluv32.tif lib48.tif)
 t_our_enc=$(best "$CANDELA" convert luv48.tif ours32.tif --compression logluv)

@@ -72,6 +72,20 @@ def candela_bin() -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def radiance_bin() -> Path:
+    """The Radiance 6 binaries shipped in the pyradiance wheel."""
+    try:
+        import pyradiance
+    except ImportError:
+        pytest.skip("pyradiance is not installed (conformance/requirements.txt)")
+    d = Path(pyradiance.__file__).parent / "bin"
+    for tool in ("pvalue", "ra_tiff", "ra_xyze", "pfilt", "getinfo"):
+        if not (d / tool).exists():
+            pytest.skip(f"no Radiance {tool} in {d}")
+    return d
+
+
 def example_binary(name: str) -> Path:
     """Path of a candela-image example driver: from CANDELA_EXAMPLES (set by ./test.sh,
     which builds them all), else built here."""

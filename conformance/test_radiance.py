@@ -20,18 +20,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="session")
-def radiance_bin():
-    try:
-        import pyradiance
-    except ImportError:
-        pytest.skip("pyradiance is not installed (conformance/requirements.txt)")
-    d = Path(pyradiance.__file__).parent / "bin"
-    if not (d / "pvalue").exists():
-        pytest.skip(f"no Radiance binaries in {d}")
-    return d
-
-
-@pytest.fixture(scope="session")
 def rgbe_tool():
     return example_binary("rgbe_tool")
 

@@ -505,18 +505,6 @@ def test_tifffile_on_logluv(tiff_tool, tifffile, libtiff, tmp_path):
 # ---------------------------------------------------------------- Radiance's ra_tiff
 
 
-@pytest.fixture(scope="session")
-def radiance_bin():
-    try:
-        import pyradiance
-    except ImportError:
-        pytest.skip("pyradiance is not installed (conformance/requirements.txt)")
-    d = Path(pyradiance.__file__).parent / "bin"
-    if not (d / "ra_tiff").exists():
-        pytest.skip(f"no ra_tiff in {d}")
-    return d
-
-
 def radiance_rgb_to_xyz():
     """Radiance standard primaries, equal-energy white: RGB -> XYZ."""
     prims, white = [(0.640, 0.330), (0.290, 0.600), (0.150, 0.060)], (1 / 3, 1 / 3)
