@@ -12,9 +12,11 @@ pub mod pfm;
 pub mod radiance;
 pub mod stats;
 pub mod tiff;
+pub mod view;
 
 pub use error::{ErrorKind, ImageError, Position, Result};
 pub use image::{Channels, Colorimetry, Image, MAX_DIMENSION, MAX_PIXELS};
+pub use view::{Projection, View, ViewType};
 
 #[cfg(test)]
 pub(crate) mod test_support {

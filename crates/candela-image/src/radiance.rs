@@ -629,7 +629,7 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
     }
     let mut img = Image::from_data(width, height, Channels::Rgb, data)?;
     img.colorimetry = hd.colorimetry;
-    img.photometric_scale = RADIANCE_SCALE;
+    img.photometric_scale = format_scale(&hd.colorimetry);
     img.exposure = hd.exposure;
     img.view = hd.view;
     img.pixel_aspect = hd.pixel_aspect;
@@ -781,6 +781,16 @@ fn encode_old_rle(pixels: &[[u8; 4]], out: &mut Vec<u8>) {
     }
 }
 
+/// cd/m² per unit of Y in a picture's un-exposed values: RGBE holds radiance
+/// (179 lm/W of equal-energy white), XYZE holds Y in cd/m² (so `ra_xyze` records
+/// EXPOSURE=1/179 when it converts radiance without changing the numbers).
+fn format_scale(colorimetry: &Colorimetry) -> f64 {
+    match colorimetry {
+        Colorimetry::Xyz => 1.0,
+        Colorimetry::Rgb { .. } => RADIANCE_SCALE,
+    }
+}
+
 /// The header fields a writer puts out.
 struct HeaderFields<'a> {
     colorimetry: Colorimetry,
@@ -824,7 +834,7 @@ fn write_header(h: &HeaderFields, options: &WriteOptions, out: &mut Vec<u8>) {
             );
         }
     }
-    if h.exposure != 1.0 {
+    if (h.exposure - 1.0).abs() > 1e-9 {
         out.extend_from_slice(format!("EXPOSURE={:e}\n", h.exposure).as_bytes());
     }
     if h.pixel_aspect != 1.0 {
@@ -847,7 +857,7 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     write_header(
         &HeaderFields {
             colorimetry: img.colorimetry,
-            exposure: img.exposure,
+            exposure: img.exposure * format_scale(&img.colorimetry) / img.photometric_scale,
             pixel_aspect: img.pixel_aspect,
             view: img.view.as_deref(),
             lines: &img.header,
@@ -984,7 +994,7 @@ pub fn stream_convert<R: std::io::Read, W: std::io::Write>(
     write_header(
         &HeaderFields {
             colorimetry: target,
-            exposure: hd.exposure * factor,
+            exposure: hd.exposure * factor * format_scale(&target) / format_scale(&hd.colorimetry),
             pixel_aspect: hd.pixel_aspect,
             view: hd.view.as_deref(),
             lines: &lines,
@@ -1290,7 +1300,10 @@ mod tests {
             want.apply_exposure(2.0);
             let (want, _) = decode(&encode(&want, &opts).unwrap()).unwrap();
             assert_eq!(b.data(), want.data());
-            assert_eq!(b.exposure, 2.0);
+            // XYZE un-exposed values are cd/m² (ra_xyze writes EXPOSURE=1/179).
+            assert!((b.exposure - 2.0 / RADIANCE_SCALE).abs() < 1e-12);
+            assert_eq!(b.photometric_scale, 1.0);
+            assert!((b.cd_per_unit() - a.cd_per_unit() / 2.0).abs() < 1e-9);
             assert_eq!(b.colorimetry, Colorimetry::Xyz);
         }
         // Truncated input is an error naming a byte offset, not a panic.

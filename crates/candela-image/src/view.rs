@@ -1,0 +1,547 @@
+//! Radiance view parameters: the `VIEW=` header line and the `-vt? -vp -vd -vu -vh -vv
+//! -vs -vl -vo -va` options (seed App. A, "rendering"), and the ray through any point
+//! of the image plane for each of Radiance's six projections.
+//!
+//! Image-plane coordinates are Radiance's: `(x, y)` in `[0, 1]²` with `x` to the right
+//! and `y` *up* from the bottom edge, before the `-vs`/`-vl` shifts.
+
+use crate::error::{ErrorKind, ImageError, Position, Result};
+
+/// Projection type (`-vt?`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewType {
+    /// `-vtv`: linear perspective.
+    Perspective,
+    /// `-vtl`: parallel (orthographic); `-vh`/`-vv` are world sizes.
+    Parallel,
+    /// `-vth`: hemispherical fisheye (orthographic projection of the hemisphere).
+    Hemispherical,
+    /// `-vta`: angular (equidistant) fisheye.
+    Angular,
+    /// `-vtc`: cylindrical panorama.
+    Cylindrical,
+    /// `-vts`: planisphere (stereographic) fisheye.
+    Planisphere,
+}
+
+impl ViewType {
+    /// The option letter (`v`, `l`, `h`, `a`, `c`, `s`).
+    pub fn letter(self) -> char {
+        match self {
+            ViewType::Perspective => 'v',
+            ViewType::Parallel => 'l',
+            ViewType::Hemispherical => 'h',
+            ViewType::Angular => 'a',
+            ViewType::Cylindrical => 'c',
+            ViewType::Planisphere => 's',
+        }
+    }
+
+    /// The type for an option letter.
+    pub fn from_letter(c: char) -> Option<ViewType> {
+        Some(match c {
+            'v' => ViewType::Perspective,
+            'l' => ViewType::Parallel,
+            'h' => ViewType::Hemispherical,
+            'a' => ViewType::Angular,
+            'c' => ViewType::Cylindrical,
+            's' => ViewType::Planisphere,
+            _ => return None,
+        })
+    }
+}
+
+/// View parameters as the user gives them (Radiance's `VIEW` struct before `setview`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Projection.
+    pub kind: ViewType,
+    /// Eye point (`-vp`).
+    pub point: [f64; 3],
+    /// View direction (`-vd`); its length is the focal distance.
+    pub direction: [f64; 3],
+    /// Up vector (`-vu`).
+    pub up: [f64; 3],
+    /// Horizontal size in degrees (world units for parallel views), `-vh`.
+    pub horiz: f64,
+    /// Vertical size, `-vv`.
+    pub vert: f64,
+    /// Horizontal image shift in image widths, `-vs`.
+    pub shift: f64,
+    /// Vertical image lift in image heights, `-vl`.
+    pub lift: f64,
+    /// Fore clipping distance, `-vo`.
+    pub fore: f64,
+    /// Aft clipping distance (0: none), `-va`.
+    pub aft: f64,
+}
+
+impl Default for View {
+    /// Radiance's standard view: `-vtv -vp 0 0 0 -vd 0 1 0 -vu 0 0 1 -vh 45 -vv 45`.
+    fn default() -> View {
+        View {
+            kind: ViewType::Perspective,
+            point: [0.0; 3],
+            direction: [0.0, 1.0, 0.0],
+            up: [0.0, 0.0, 1.0],
+            horiz: 45.0,
+            vert: 45.0,
+            shift: 0.0,
+            lift: 0.0,
+            fore: 0.0,
+            aft: 0.0,
+        }
+    }
+}
+
+fn view_error(message: String) -> ImageError {
+    ImageError::new(ErrorKind::Malformed, message, Position::None)
+}
+
+fn parse_numbers<const N: usize>(option: &str, args: &[&str]) -> Result<[f64; N]> {
+    if args.len() < N {
+        return Err(view_error(format!(
+            "view option {option} needs {N} number(s), got {}",
+            args.len()
+        )));
+    }
+    let mut out = [0.0; N];
+    for (o, a) in out.iter_mut().zip(args) {
+        *o = a
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| {
+                view_error(format!(
+                    "view option {option}: '{a}' is not a finite number"
+                ))
+            })?;
+    }
+    Ok(out)
+}
+
+impl View {
+    /// Apply one view option at the start of `args` (`-vtv`, `-vp x y z`, ...).
+    /// Returns how many words it used, or `None` when `args[0]` is not a view option.
+    pub fn apply_option(&mut self, args: &[&str]) -> Result<Option<usize>> {
+        let Some(opt) = args.first() else {
+            return Ok(None);
+        };
+        let rest = &args[1..];
+        let Some(tail) = opt.strip_prefix("-v") else {
+            return Ok(None);
+        };
+        let mut chars = tail.chars();
+        let Some(letter) = chars.next() else {
+            return Ok(None);
+        };
+        let extra = chars.as_str();
+        match letter {
+            't' => {
+                let mut c = extra.chars();
+                let (Some(t), None) = (c.next(), c.next()) else {
+                    return Err(view_error(format!("bad view type option '{opt}'")));
+                };
+                self.kind = ViewType::from_letter(t)
+                    .ok_or_else(|| view_error(format!("unknown view type '-vt{t}'")))?;
+                Ok(Some(1))
+            }
+            _ if !extra.is_empty() => Ok(None),
+            'p' => {
+                self.point = parse_numbers::<3>(opt, rest)?;
+                Ok(Some(4))
+            }
+            'd' => {
+                self.direction = parse_numbers::<3>(opt, rest)?;
+                Ok(Some(4))
+            }
+            'u' => {
+                self.up = parse_numbers::<3>(opt, rest)?;
+                Ok(Some(4))
+            }
+            'h' | 'v' | 's' | 'l' | 'o' | 'a' => {
+                let [v] = parse_numbers::<1>(opt, rest)?;
+                match letter {
+                    'h' => self.horiz = v,
+                    'v' => self.vert = v,
+                    's' => self.shift = v,
+                    'l' => self.lift = v,
+                    'o' => self.fore = v,
+                    _ => self.aft = v,
+                }
+                Ok(Some(2))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// Apply every view option found in a word list (a `VIEW=` value or a command
+    /// line); other words are skipped, as Radiance's `sscanview` does. Returns the
+    /// number of view options applied.
+    pub fn apply_options(&mut self, words: &[&str]) -> Result<usize> {
+        let mut i = 0;
+        let mut n = 0;
+        while i < words.len() {
+            match self.apply_option(&words[i..])? {
+                Some(k) => {
+                    i += k;
+                    n += 1;
+                }
+                None => i += 1,
+            }
+        }
+        Ok(n)
+    }
+
+    /// Parse a `VIEW=` value (or any text holding view options) over the standard view.
+    pub fn parse(text: &str) -> Result<View> {
+        let mut v = View::default();
+        let words: Vec<&str> = text.split_whitespace().collect();
+        v.apply_options(&words)?;
+        Ok(v)
+    }
+
+    /// The view as Radiance writes it in a `VIEW=` line.
+    pub fn to_view_string(&self) -> String {
+        let p = self.point;
+        let d = self.direction;
+        let u = self.up;
+        format!(
+            "-vt{} -vp {} {} {} -vd {} {} {} -vu {} {} {} -vh {} -vv {} -vo {} -va {} -vs {} -vl {}",
+            self.kind.letter(),
+            p[0],
+            p[1],
+            p[2],
+            d[0],
+            d[1],
+            d[2],
+            u[0],
+            u[1],
+            u[2],
+            self.horiz,
+            self.vert,
+            self.fore,
+            self.aft,
+            self.shift,
+            self.lift
+        )
+    }
+
+    /// Check the parameters and compute the image-plane vectors (Radiance `setview`).
+    pub fn projection(&self) -> Result<Projection> {
+        const TINY: f64 = 1e-6;
+        if self.aft < -TINY || (self.aft > TINY && self.aft <= self.fore) {
+            return Err(view_error("illegal fore/aft clipping plane".into()));
+        }
+        let dir_len = norm(self.direction);
+        if dir_len == 0.0 || !dir_len.is_finite() {
+            return Err(view_error("zero view direction".into()));
+        }
+        let vdir = scale(self.direction, 1.0 / dir_len);
+        let up_len = norm(self.up);
+        if up_len == 0.0 || !up_len.is_finite() {
+            return Err(view_error("zero view up vector".into()));
+        }
+        let vup = scale(self.up, 1.0 / up_len);
+        let h = cross(vdir, vup);
+        let h_len = norm(h);
+        if h_len <= 1e-12 {
+            return Err(view_error("view up parallel to view direction".into()));
+        }
+        let hvec = scale(h, 1.0 / h_len);
+        let vvec = cross(hvec, vdir);
+        if self.horiz.is_nan() || self.horiz <= TINY {
+            return Err(view_error("illegal horizontal view size".into()));
+        }
+        if self.vert.is_nan() || self.vert <= TINY {
+            return Err(view_error("illegal vertical view size".into()));
+        }
+        let ill_h = || Err(view_error("illegal horizontal view size".into()));
+        let ill_v = || Err(view_error("illegal vertical view size".into()));
+        let half = |deg: f64| deg.to_radians() / 2.0;
+        let (hn, vn) = match self.kind {
+            ViewType::Parallel => (self.horiz, self.vert),
+            ViewType::Perspective => {
+                if self.horiz >= 180.0 - TINY {
+                    return ill_h();
+                }
+                if self.vert >= 180.0 - TINY {
+                    return ill_v();
+                }
+                (2.0 * half(self.horiz).tan(), 2.0 * half(self.vert).tan())
+            }
+            ViewType::Cylindrical => {
+                if self.horiz > 360.0 + TINY {
+                    return ill_h();
+                }
+                if self.vert >= 180.0 - TINY {
+                    return ill_v();
+                }
+                (self.horiz.to_radians(), 2.0 * half(self.vert).tan())
+            }
+            ViewType::Angular => {
+                if self.horiz > 360.0 + TINY {
+                    return ill_h();
+                }
+                if self.vert > 360.0 + TINY {
+                    return ill_v();
+                }
+                (self.horiz.to_radians(), self.vert.to_radians())
+            }
+            ViewType::Hemispherical => {
+                if self.horiz > 180.0 + TINY {
+                    return ill_h();
+                }
+                if self.vert > 180.0 + TINY {
+                    return ill_v();
+                }
+                (2.0 * half(self.horiz).sin(), 2.0 * half(self.vert).sin())
+            }
+            ViewType::Planisphere => {
+                if self.horiz >= 360.0 - TINY {
+                    return ill_h();
+                }
+                if self.vert >= 360.0 - TINY {
+                    return ill_v();
+                }
+                let f = |a: f64| 2.0 * a.sin() / (1.0 + a.cos());
+                (f(half(self.horiz)), f(half(self.vert)))
+            }
+        };
+        let (hvec, vvec) = match self.kind {
+            ViewType::Angular | ViewType::Planisphere => (hvec, vvec),
+            ViewType::Cylindrical => (hvec, scale(vvec, vn)),
+            _ => (scale(hvec, hn), scale(vvec, vn)),
+        };
+        Ok(Projection {
+            view: View {
+                direction: vdir,
+                up: vup,
+                ..*self
+            },
+            hvec,
+            vvec,
+            h_size: hn,
+            v_size: vn,
+        })
+    }
+}
+
+/// A checked view with its image-plane vectors (Radiance's `VIEW` after `setview`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projection {
+    /// The view, with unit direction and up vectors.
+    pub view: View,
+    /// Horizontal image-plane vector (scaled by the plane width where the type does).
+    pub hvec: [f64; 3],
+    /// Vertical image-plane vector.
+    pub vvec: [f64; 3],
+    /// Image-plane width: `sqrt(hn2)` in Radiance.
+    pub h_size: f64,
+    /// Image-plane height: `sqrt(vn2)`.
+    pub v_size: f64,
+}
+
+impl Projection {
+    /// Ray origin and unit direction through image point `(x, y)` (`[0,1]²`, `y` up),
+    /// or `None` outside the projection (beyond a fisheye's circle). Radiance `viewray`.
+    pub fn ray(&self, x: f64, y: f64) -> Option<([f64; 3], [f64; 3])> {
+        let v = &self.view;
+        let x = x + v.shift - 0.5;
+        let y = y + v.lift - 0.5;
+        let d = v.direction;
+        let along = |z: f64, x: f64, y: f64| -> [f64; 3] {
+            [
+                z * d[0] + x * self.hvec[0] + y * self.vvec[0],
+                z * d[1] + x * self.hvec[1] + y * self.vvec[1],
+                z * d[2] + x * self.hvec[2] + y * self.vvec[2],
+            ]
+        };
+        let from_eye = |dir: [f64; 3]| -> ([f64; 3], [f64; 3]) {
+            let o = [
+                v.point[0] + v.fore * dir[0],
+                v.point[1] + v.fore * dir[1],
+                v.point[2] + v.fore * dir[2],
+            ];
+            let n = norm(dir);
+            (o, scale(dir, 1.0 / n))
+        };
+        match v.kind {
+            ViewType::Parallel => {
+                let o = [
+                    v.point[0] + v.fore * d[0] + x * self.hvec[0] + y * self.vvec[0],
+                    v.point[1] + v.fore * d[1] + x * self.hvec[1] + y * self.vvec[1],
+                    v.point[2] + v.fore * d[2] + x * self.hvec[2] + y * self.vvec[2],
+                ];
+                Some((o, d))
+            }
+            ViewType::Perspective => Some(from_eye(along(1.0, x, y))),
+            ViewType::Hemispherical => {
+                let z = 1.0 - x * x * self.h_size * self.h_size - y * y * self.v_size * self.v_size;
+                if z < 0.0 {
+                    return None;
+                }
+                Some(from_eye(along(z.sqrt(), x, y)))
+            }
+            ViewType::Cylindrical => {
+                let a = x * v.horiz.to_radians();
+                Some(from_eye(along(a.cos(), a.sin(), y)))
+            }
+            ViewType::Angular => {
+                let x = x * v.horiz / 180.0;
+                let y = y * v.vert / 180.0;
+                let r2 = x * x + y * y;
+                if r2 > 1.0 {
+                    return None;
+                }
+                let r = r2.sqrt();
+                let z = (std::f64::consts::PI * r).cos();
+                let k = if r <= 1e-6 {
+                    std::f64::consts::PI
+                } else {
+                    (1.0 - z * z).sqrt() / r
+                };
+                Some(from_eye(along(z, x * k, y * k)))
+            }
+            ViewType::Planisphere => {
+                let x = x * self.h_size;
+                let y = y * self.v_size;
+                let r2 = x * x + y * y;
+                let z = (1.0 - r2) / (1.0 + r2);
+                let k = if r2 <= 1e-12 {
+                    std::f64::consts::PI
+                } else {
+                    ((1.0 - z * z) / r2).sqrt()
+                };
+                Some(from_eye(along(z, x * k, y * k)))
+            }
+        }
+    }
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn scale(v: [f64; 3], k: f64) -> [f64; 3] {
+    [v[0] * k, v[1] * k, v[2] * k]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    }
+
+    #[test]
+    fn parses_a_view_line_and_writes_it_back() {
+        let v =
+            View::parse("rpict -vth -vp 1 2 3 -vd 0 0 -1 -vu 0 1 0 -vh 180 -vv 180 -x 5").unwrap();
+        assert_eq!(v.kind, ViewType::Hemispherical);
+        assert_eq!(v.point, [1.0, 2.0, 3.0]);
+        assert_eq!(v.direction, [0.0, 0.0, -1.0]);
+        assert_eq!(v.horiz, 180.0);
+        let again = View::parse(&v.to_view_string()).unwrap();
+        assert_eq!(again, v);
+    }
+
+    #[test]
+    fn bad_options_are_errors() {
+        assert!(View::parse("-vtq").is_err());
+        assert!(View::parse("-vp 1 2").is_err());
+        assert!(View::parse("-vh abc").is_err());
+        assert!(View::parse("-vh nan").is_err());
+        let mut v = View::default();
+        v.up = v.direction;
+        assert!(v.projection().is_err());
+        v = View::default();
+        v.horiz = 180.0;
+        assert!(v.projection().is_err());
+    }
+
+    #[test]
+    fn perspective_corners_are_at_half_the_view_angle() {
+        let v = View {
+            horiz: 60.0,
+            vert: 40.0,
+            ..View::default()
+        };
+        let p = v.projection().unwrap();
+        let (_, centre) = p.ray(0.5, 0.5).unwrap();
+        assert!((dot(centre, [0.0, 1.0, 0.0]) - 1.0).abs() < 1e-12);
+        let (_, right) = p.ray(1.0, 0.5).unwrap();
+        assert!((dot(right, centre).acos().to_degrees() - 30.0).abs() < 1e-9);
+        let (_, top) = p.ray(0.5, 1.0).unwrap();
+        assert!((dot(top, centre).acos().to_degrees() - 20.0).abs() < 1e-9);
+        assert!(top[2] > 0.0, "y is up");
+        assert!(
+            right[0] > 0.0,
+            "x is to the right (-vd 0 1 0, -vu 0 0 1: +X)"
+        );
+    }
+
+    #[test]
+    fn fisheyes_map_the_edge_to_their_angle() {
+        for (kind, size) in [
+            (ViewType::Angular, 180.0),
+            (ViewType::Hemispherical, 180.0),
+            (ViewType::Planisphere, 180.0),
+            (ViewType::Angular, 300.0),
+        ] {
+            let v = View {
+                kind,
+                horiz: size,
+                vert: size,
+                ..View::default()
+            };
+            let p = v.projection().unwrap();
+            let (_, edge) = p.ray(1.0, 0.5).unwrap();
+            let angle = dot(edge, [0.0, 1.0, 0.0])
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees();
+            assert!(
+                (angle - size / 2.0).abs() < 1e-6,
+                "{kind:?} {size}: {angle}"
+            );
+            // The corner of a hemispherical view, or of an angular one over 254.6°,
+            // is outside the circle of directions.
+            let outside = kind == ViewType::Hemispherical || size > 255.0;
+            assert_eq!(p.ray(1.0, 1.0).is_none(), outside, "{kind:?} {size} corner");
+        }
+    }
+
+    #[test]
+    fn cylindrical_and_parallel_views() {
+        let v = View {
+            kind: ViewType::Cylindrical,
+            horiz: 360.0,
+            vert: 90.0,
+            ..View::default()
+        };
+        let p = v.projection().unwrap();
+        let (_, back) = p.ray(0.0, 0.5).unwrap();
+        assert!((back[1] + 1.0).abs() < 1e-9);
+        let par = View {
+            kind: ViewType::Parallel,
+            horiz: 4.0,
+            vert: 2.0,
+            ..View::default()
+        }
+        .projection()
+        .unwrap();
+        let (o, d) = par.ray(1.0, 1.0).unwrap();
+        assert_eq!(d, [0.0, 1.0, 0.0]);
+        assert!((o[0] - 2.0).abs() < 1e-12 && (o[2] - 1.0).abs() < 1e-12);
+    }
+}

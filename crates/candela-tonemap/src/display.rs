@@ -1,0 +1,170 @@
+//! The display model: luminance range (Ldmax, dynamic range), primaries and white, and
+//! transfer function; and the last step of seed App. F §6, "translate CIE results to
+//! display RGB values": a white-balanced (von Kries in Sharp RGB, seed App. C) matrix
+//! to the display primaries and a gamut clip that desaturates toward grey.
+
+use candela_color::{chromaticity::xy_to_xyz, Cat, Mat3, Transfer};
+use candela_image::{Channels, Colorimetry, Image};
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::histogram::DisplayRange;
+
+/// A display.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Display {
+    /// Luminance range.
+    pub range: DisplayRange,
+    /// Primaries and white of the display (sRGB by default).
+    pub colorimetry: Colorimetry,
+    /// Encoding of the file written for it (sRGB curve by default).
+    pub transfer: Transfer,
+}
+
+impl Default for Display {
+    /// An sRGB monitor of 100 cd/m² with a 32:1 range.
+    fn default() -> Display {
+        Display {
+            range: DisplayRange::default(),
+            colorimetry: Colorimetry::srgb(),
+            transfer: Transfer::Srgb,
+        }
+    }
+}
+
+/// White of a colorimetry as XYZ with Y = 1 (XYZ data: equal-energy white).
+fn white_of(c: &Colorimetry) -> [f64; 3] {
+    match c {
+        Colorimetry::Rgb { white, .. } => xy_to_xyz(*white),
+        Colorimetry::Xyz => [1.0, 1.0, 1.0],
+    }
+}
+
+/// Matrix from `src` colour values to `dst` RGB, adapting the source white to the
+/// display white (von Kries in Sharp RGB, as Radiance's `comprgb2rgbWBmat`), so that
+/// neutral stays neutral on the display.
+pub fn white_balanced_matrix(src: &Colorimetry, dst: &Colorimetry) -> Result<Mat3> {
+    let to_xyz = src.to_xyz_matrix()?;
+    let from_xyz = dst.to_xyz_matrix()?.inverse()?;
+    let (ws, wd) = (white_of(src), white_of(dst));
+    let same_white = ws.iter().zip(&wd).all(|(a, b)| (a - b).abs() < 1e-4);
+    let adapt = if same_white {
+        Mat3::IDENTITY
+    } else {
+        Cat::Sharp.adaptation_matrix(ws, wd)?
+    };
+    Ok(from_xyz.mul(&adapt).mul(&to_xyz))
+}
+
+/// Clip an RGB colour into the unit cube by desaturating toward the grey of the same
+/// luminance `y` (computed from the colour clipped to the cube first, which keeps
+/// saturated colours from turning white); black below 0, white above 1.
+pub fn clip_to_gamut(c: [f64; 3], luminance_row: [f64; 3]) -> [f64; 3] {
+    let c = c.map(|v| if v.is_nan() { 0.0 } else { v });
+    let inside = c.iter().all(|&v| (0.0..=1.0).contains(&v));
+    if inside {
+        return c;
+    }
+    let cl = c.map(|v| v.clamp(0.0, 1.0));
+    let y = luminance_row[0] * cl[0] + luminance_row[1] * cl[1] + luminance_row[2] * cl[2];
+    if !(y > 0.0) {
+        return [0.0; 3];
+    }
+    if y >= 1.0 {
+        return [1.0; 3];
+    }
+    let mut k: f64 = 1.0;
+    for &v in &c {
+        if v < 0.0 {
+            k = k.min(y / (y - v));
+        } else if v > 1.0 {
+            k = k.min((1.0 - y) / (v - y));
+        }
+    }
+    c.map(|v| (k * v + (1.0 - k) * y).clamp(0.0, 1.0))
+}
+
+/// Convert display-relative values (1 = display white) of any colorimetry to the
+/// display's primaries, white-balanced and clipped to the gamut; the image's
+/// colorimetry becomes the display's and its photometric scale Ldmax.
+pub fn to_display(img: &mut Image, display: &Display) -> Result<()> {
+    let m = white_balanced_matrix(&img.colorimetry, &display.colorimetry)?;
+    let y_row = display.colorimetry.luminance_coefficients()?;
+    let c = img.channels().count();
+    let grey = img.channels() == Channels::Y;
+    img.data_mut().par_chunks_mut(c).for_each(|p| {
+        let v = if grey {
+            [p[0] as f64; 3]
+        } else {
+            m.apply([p[0] as f64, p[1] as f64, p[2] as f64])
+        };
+        let v = clip_to_gamut(v, y_row);
+        if grey {
+            p[0] = v[0] as f32;
+        } else {
+            p[0] = v[0] as f32;
+            p[1] = v[1] as f32;
+            p[2] = v[2] as f32;
+        }
+    });
+    img.colorimetry = display.colorimetry;
+    img.photometric_scale = display.range.ld_max;
+    img.exposure = 1.0;
+    Ok(())
+}
+
+/// Re-express display values so that a writer applying the sRGB curve (PNG/JPEG)
+/// produces the display's own transfer function instead.
+pub fn prepare_for_srgb_writer(img: &mut Image, transfer: Transfer) {
+    if transfer == Transfer::Srgb {
+        return;
+    }
+    let c = img.channels().count();
+    let colour = if img.channels() == Channels::Rgba {
+        3
+    } else {
+        c
+    };
+    img.data_mut().par_chunks_mut(c).for_each(|p| {
+        for v in &mut p[..colour] {
+            let signal = transfer.encode((*v as f64).clamp(0.0, 1.0));
+            *v = Transfer::Srgb.decode(signal) as f32;
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn white_balance_keeps_neutral_neutral() {
+        let m = white_balanced_matrix(&Colorimetry::radiance(), &Colorimetry::srgb()).unwrap();
+        let w = m.apply([1.0, 1.0, 1.0]);
+        for c in w {
+            assert!((c - 1.0).abs() < 1e-3, "{w:?}");
+        }
+        let x = white_balanced_matrix(&Colorimetry::Xyz, &Colorimetry::srgb()).unwrap();
+        let w = x.apply([0.5, 0.5, 0.5]);
+        assert!(w.iter().all(|c| (c - 0.5).abs() < 1e-3), "{w:?}");
+    }
+
+    #[test]
+    fn gamut_clip_desaturates_toward_grey() {
+        let row = [0.2126, 0.7152, 0.0722];
+        assert_eq!(clip_to_gamut([0.2, 0.3, 0.4], row), [0.2, 0.3, 0.4]);
+        let c = clip_to_gamut([1.5, 0.5, 0.2], row);
+        assert!(c.iter().all(|v| (0.0..=1.0).contains(v)));
+        assert!(
+            (c[0] - 1.0).abs() < 1e-12,
+            "one channel lands on the cube face"
+        );
+        assert!(c[0] > c[1] && c[1] > c[2], "hue order kept");
+        assert_eq!(clip_to_gamut([-1.0, -1.0, -1.0], row), [0.0; 3]);
+        assert_eq!(clip_to_gamut([3.0, 3.0, 3.0], row), [1.0; 3]);
+        assert_eq!(
+            clip_to_gamut([f64::NAN, 0.5, 0.5], row).map(|v| v.is_nan()),
+            [false; 3]
+        );
+    }
+}

@@ -1,0 +1,339 @@
+//! Histogram adjustment (seed App. F §4): the histogram of log foveal adaptation
+//! luminances (§4.2), its cumulative distribution (Eq. 2), the ceiling that keeps the
+//! mapping's contrast at or below a linear operator's (Eq. 5c) or below human threshold
+//! visibility (Eq. 7c), truncation with iteration (the `histogram_ceiling` pseudocode)
+//! and the resulting brightness mapping (Eq. 4).
+
+use crate::vision;
+
+/// Number of histogram bins (the paper uses 100).
+pub const BINS: usize = 100;
+/// Lowest world luminance considered visible, cd/m² (pcond's `LMIN`).
+pub const L_MIN: f64 = 1e-7;
+/// Highest world luminance considered, cd/m² (pcond's `LMAX`).
+pub const L_MAX: f64 = 1e5;
+/// Iteration stops when fewer than this share of the samples were trimmed (§4.4: 2.5 %).
+pub const TOLERANCE: f64 = 0.025;
+
+/// Display characteristics the mapping targets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisplayRange {
+    /// Maximum display luminance Ldmax, cd/m².
+    pub ld_max: f64,
+    /// Display dynamic range Ldmax / Ldmin.
+    pub ld_dyn: f64,
+}
+
+impl DisplayRange {
+    /// Black level Ldmin = Ldmax / dynamic range.
+    pub fn ld_min(&self) -> f64 {
+        self.ld_max / self.ld_dyn
+    }
+
+    fn b_min(&self) -> f64 {
+        self.ld_min().ln()
+    }
+
+    fn b_max(&self) -> f64 {
+        self.ld_max.ln()
+    }
+}
+
+impl Default for DisplayRange {
+    /// A 100 cd/m² display with a 32:1 range (pcond's defaults).
+    fn default() -> DisplayRange {
+        DisplayRange {
+            ld_max: 100.0,
+            ld_dyn: 32.0,
+        }
+    }
+}
+
+/// Histogram of log adaptation luminance (natural log, cd/m²).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Histogram {
+    /// Counts (weights) per bin.
+    pub bins: [f64; BINS],
+    /// Total count T.
+    pub total: f64,
+    /// Lower edge of the first bin, log(cd/m²).
+    pub b_min: f64,
+    /// Upper edge of the last bin.
+    pub b_max: f64,
+    /// Weighted mean log luminance of the counted samples.
+    pub b_mean: f64,
+}
+
+impl Histogram {
+    /// Histogram of the luminances `lw` (cd/m²) with weights `weight`.
+    ///
+    /// Limits as §4.2 and pcond: the maximum is 1 % above the largest sample (capped at
+    /// [`L_MAX`]); the minimum is the smallest sample, or [`L_MIN`] when below it. When
+    /// the smallest sample sets the minimum, the range is widened by one bin and half
+    /// of the second bin's count moved into the first, so that the darkest samples are
+    /// not all piled on one edge. Samples at the limits are not counted.
+    pub fn from_samples(lw: &[f64], weight: impl Fn(usize) -> f64) -> Histogram {
+        let mut lo = f64::INFINITY;
+        let mut hi = 0.0f64;
+        for &l in lw {
+            if l.is_finite() {
+                lo = lo.min(l);
+                hi = hi.max(l);
+            }
+        }
+        let mut hi = (hi * 1.01).min(L_MAX);
+        if !(hi > L_MIN) {
+            hi = L_MIN * 10.0;
+        }
+        let b_max = hi.ln();
+        let (b_min, lo, duplicated) = if !(lo >= L_MIN) {
+            (L_MIN.ln(), L_MIN, false)
+        } else {
+            let b = b_max - (b_max - lo.ln()) * BINS as f64 / (BINS - 1) as f64;
+            (b, b.exp(), true)
+        };
+        let mut h = Histogram {
+            bins: [0.0; BINS],
+            total: 0.0,
+            b_min,
+            b_max,
+            b_mean: 0.0,
+        };
+        let mut sum_b = 0.0;
+        for (i, &l) in lw.iter().enumerate() {
+            if !(l >= lo + 1e-6) || l >= hi - 1e-6 {
+                continue;
+            }
+            let b = l.ln();
+            let w = weight(i);
+            let k = h.bin_of(b);
+            sum_b += w * b;
+            h.bins[k] += w;
+            h.total += w;
+        }
+        h.b_mean = if h.total > 0.0 {
+            sum_b / h.total
+        } else {
+            0.5 * (b_min + b_max)
+        };
+        if duplicated {
+            h.bins[1] *= 0.5;
+            h.bins[0] += h.bins[1];
+        }
+        h
+    }
+
+    /// Bin index of log luminance `b` (clamped into range).
+    pub fn bin_of(&self, b: f64) -> usize {
+        let i = (BINS as f64 * (b - self.b_min) / (self.b_max - self.b_min)) as i64;
+        i.clamp(0, BINS as i64 - 1) as usize
+    }
+
+    /// Width of one bin, Δb.
+    pub fn bin_width(&self) -> f64 {
+        (self.b_max - self.b_min) / BINS as f64
+    }
+}
+
+/// Which contrast ceiling limits the histogram.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ceiling {
+    /// Never exceed a linear operator's contrast (Eq. 5a–5c).
+    Linear,
+    /// Never exceed human threshold visibility (Eq. 7a–7c).
+    Human,
+}
+
+/// The brightness mapping: world luminance to display luminance (Eq. 4 over the
+/// adjusted histogram).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BrightnessMap {
+    /// The adjusted (trimmed) histogram.
+    pub adjusted: [f64; BINS],
+    /// Cumulative distribution P at the bin edges (Eq. 2), `BINS + 1` values.
+    pub cumulative: [f64; BINS + 1],
+    /// Histogram limits, log(cd/m²).
+    pub b_min: f64,
+    /// Upper limit.
+    pub b_max: f64,
+    /// The display.
+    pub display: DisplayRange,
+    /// Trimming iterations done.
+    pub iterations: usize,
+}
+
+impl BrightnessMap {
+    fn cdf(adjusted: &[f64; BINS]) -> ([f64; BINS + 1], f64) {
+        let total: f64 = adjusted.iter().sum();
+        let mut c = [0.0; BINS + 1];
+        let mut sum = 0.0;
+        for i in 0..BINS {
+            c[i] = sum / total;
+            sum += adjusted[i];
+        }
+        c[BINS] = 1.0;
+        (c, total)
+    }
+
+    /// Adjust `hist` to the ceiling by truncation and iteration (§4.4 pseudocode).
+    /// `None` when the display range already holds the world range (the iteration
+    /// would not converge): then a linear operator is the right choice.
+    pub fn build(
+        hist: &Histogram,
+        display: DisplayRange,
+        ceiling: Ceiling,
+    ) -> Option<BrightnessMap> {
+        if !(hist.total > 0.0) {
+            return None;
+        }
+        let mut map = BrightnessMap {
+            adjusted: hist.bins,
+            cumulative: [0.0; BINS + 1],
+            b_min: hist.b_min,
+            b_max: hist.b_max,
+            display,
+            iterations: 0,
+        };
+        let db = hist.bin_width();
+        let tolerance = hist.total * TOLERANCE;
+        for _ in 0..10_000 {
+            let (c, total) = Self::cdf(&map.adjusted);
+            map.cumulative = c;
+            if total <= tolerance {
+                return None;
+            }
+            map.iterations += 1;
+            let t_db = total * db;
+            let mut trimmings = 0.0;
+            for i in 0..BINS {
+                let b = map.b_min + (i as f64 + 0.5) * db;
+                let ceil = t_db * map.ceiling_factor(b.exp(), ceiling);
+                if map.adjusted[i] > ceil {
+                    trimmings += map.adjusted[i] - ceil;
+                    map.adjusted[i] = ceil;
+                }
+            }
+            if trimmings <= tolerance {
+                // The mapping keeps the distribution this last pass was checked
+                // against (the trimmed counts differ from it by under 2.5 %), as
+                // Radiance's pcond does.
+                return Some(map);
+            }
+        }
+        None
+    }
+
+    /// The ceiling on f(b) over T·Δb at world luminance `lw` (Eq. 5c or Eq. 7c), for the
+    /// current mapping.
+    fn ceiling_factor(&self, lw: f64, ceiling: Ceiling) -> f64 {
+        let b_ld = self.display_brightness(lw);
+        let ld = b_ld.exp();
+        let ratio = match ceiling {
+            Ceiling::Human => vision::threshold(ld) / vision::threshold(lw),
+            Ceiling::Linear => ld / lw,
+        };
+        ratio / (ld * (self.display.b_max() - self.display.b_min()) / lw)
+    }
+
+    /// Cumulative distribution at log luminance `b`, interpolated linearly (§4.2.1).
+    pub fn cumulative_at(&self, b: f64) -> f64 {
+        let x = BINS as f64 * (b - self.b_min) / (self.b_max - self.b_min);
+        let i = (x as usize).min(BINS - 1);
+        let f = x - i as f64;
+        self.cumulative[i] * (1.0 - f) + self.cumulative[i + 1] * f
+    }
+
+    /// Display brightness log(Ld) for world luminance `lw` cd/m² (Eq. 4).
+    pub fn display_brightness(&self, lw: f64) -> f64 {
+        let (bd_min, bd_max) = (self.display.b_min(), self.display.b_max());
+        if !(lw > L_MIN) {
+            return bd_min;
+        }
+        let b = lw.ln();
+        if b <= self.b_min + 1e-6 {
+            return bd_min;
+        }
+        if b >= self.b_max - 1e-6 {
+            return bd_max;
+        }
+        bd_min + self.cumulative_at(b) * (bd_max - bd_min)
+    }
+
+    /// Display luminance Ld in cd/m² for world luminance `lw`.
+    pub fn display_luminance(&self, lw: f64) -> f64 {
+        self.display_brightness(lw).exp()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_cluster_samples() -> Vec<f64> {
+        // A window office: most samples spread over 1-300 cd/m² inside, a cluster over
+        // 1000-30000 cd/m² through the window, nothing in between.
+        let mut v: Vec<f64> = (0..900).map(|i| 300f64.powf(i as f64 / 899.0)).collect();
+        v.extend((0..100).map(|i| 1000.0 * 30f64.powf(i as f64 / 99.0)));
+        v
+    }
+
+    #[test]
+    fn histogram_limits_and_counts() {
+        let s = two_cluster_samples();
+        let h = Histogram::from_samples(&s, |_| 1.0);
+        assert!((h.b_max - (30000.0f64 * 1.01).ln()).abs() < 1e-9);
+        // The range was widened by one bin below the smallest sample (1 cd/m²).
+        let db = h.b_max / 99.0;
+        assert!((h.b_min + db).abs() < 1e-9);
+        assert!(h.total > 990.0 && h.total <= 1000.0);
+        // Samples below 1e-7 cd/m² clamp the lower limit.
+        let dark = Histogram::from_samples(&[0.0, 1e-9, 1.0, 10.0], |_| 1.0);
+        assert_eq!(dark.b_min, L_MIN.ln());
+    }
+
+    #[test]
+    fn linear_ceiling_caps_every_bin_within_tolerance() {
+        let s = two_cluster_samples();
+        let h = Histogram::from_samples(&s, |_| 1.0);
+        let d = DisplayRange::default();
+        let m = BrightnessMap::build(&h, d, Ceiling::Linear).expect("compression needed");
+        // Eq. 5c: f(b) <= T Δb / (log Ldmax - log Ldmin), T the adjusted total.
+        let t: f64 = m.adjusted.iter().sum();
+        let ceiling = t * h.bin_width() / (d.ld_max.ln() - d.ld_min().ln());
+        let over: f64 = m.adjusted.iter().map(|&f| (f - ceiling).max(0.0)).sum();
+        assert!(over <= TOLERANCE * h.total + 1e-9, "over {over}");
+        // Monotone, order preserving, display range respected.
+        let mut last = 0.0;
+        for i in 0..200 {
+            let lw = (h.b_min + (h.b_max - h.b_min) * i as f64 / 199.0).exp();
+            let ld = m.display_luminance(lw);
+            assert!(ld >= last - 1e-12);
+            assert!(ld >= d.ld_min() * 0.999999 && ld <= d.ld_max * 1.000001);
+            last = ld;
+        }
+        // The slope of the mapping never exceeds Ld/Lw by more than the tolerance allows:
+        // check that the gap between the clusters was compressed (ratio of display
+        // luminances well below the world ratio of ~100).
+        let ratio = m.display_luminance(1000.0) / m.display_luminance(300.0);
+        assert!(ratio < 1.2, "{ratio}");
+    }
+
+    #[test]
+    fn no_compression_when_the_display_holds_the_range() {
+        let s: Vec<f64> = (0..500).map(|i| 10.0 + (i % 10) as f64).collect();
+        let h = Histogram::from_samples(&s, |_| 1.0);
+        assert!(BrightnessMap::build(&h, DisplayRange::default(), Ceiling::Linear).is_none());
+    }
+
+    #[test]
+    fn human_ceiling_darkens_a_dim_scene() {
+        // §4.5, Fig. 13: at 1/100th the light, the human ceiling lowers display values.
+        let s: Vec<f64> = two_cluster_samples().iter().map(|l| l / 1000.0).collect();
+        let h = Histogram::from_samples(&s, |_| 1.0);
+        let d = DisplayRange::default();
+        let lin = BrightnessMap::build(&h, d, Ceiling::Linear).unwrap();
+        let hum = BrightnessMap::build(&h, d, Ceiling::Human).unwrap();
+        let at = 0.03;
+        assert!(hum.display_luminance(at) < lin.display_luminance(at));
+    }
+}

@@ -1,0 +1,451 @@
+//! The complete histogram-adjustment operator of seed App. F, in the order of §6
+//! (`match_visibility`): foveal samples, veil, veiled adaptation samples, veiled
+//! picture, acuity blur, colour loss, histogram, ceiling, mapping, display RGB.
+//!
+//! Every step can be switched on alone, as with Radiance's `pcond` (`-a -v -s -c -w
+//! -l -e`); steps that would change nothing are skipped the way pcond skips them (no
+//! veil when the world range is under 4.5 log units; no acuity loss when the darkest
+//! 5 % are still resolved finer than the pixels; no colour loss when they are
+//! photopic; a linear operator when the display range already holds the world range).
+
+use candela_image::{Channels, Colorimetry, Image, View};
+use rayon::prelude::*;
+
+use crate::acuity::{AcuityMap, Pyramid};
+use crate::display::{clip_to_gamut, white_balanced_matrix, Display};
+use crate::error::{Result, TonemapError};
+use crate::foveal::{self, FovealImage};
+use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS, L_MIN};
+use crate::mesopic::{ColourLoss, ScotopicModel};
+use crate::veil;
+use crate::vision;
+
+/// Equal-energy white luminous efficacy of Radiance RGB, lm/W (the 179 of pcond).
+const RADIANCE_EFFICACY: f64 = candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
+
+/// Where the paper and Radiance's pcond choose different constants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Constants {
+    /// Peripheral share of adaptation in the veil (paper 0.087, pcond 0.08).
+    pub veil_share: f64,
+    /// Scotopic luminance estimate for RGB pictures.
+    pub scotopic: ScotopicModel,
+}
+
+impl Constants {
+    /// The paper's values (Eq. 8–12 and Eq. 13 on XYZ).
+    pub const PAPER: Constants = Constants {
+        veil_share: veil::PAPER_VEIL_SHARE,
+        scotopic: ScotopicModel::PaperXyz,
+    };
+    /// Radiance pcond's values.
+    pub const RADIANCE: Constants = Constants {
+        veil_share: veil::RADIANCE_VEIL_SHARE,
+        scotopic: ScotopicModel::RadianceRgb,
+    };
+}
+
+/// What the operator should do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Visual acuity loss (§5.3), pcond `-a`.
+    pub acuity: bool,
+    /// Veiling glare (§5.1), pcond `-v`.
+    pub veil: bool,
+    /// Human contrast sensitivity ceiling (§4.5) instead of the linear one, pcond `-s`.
+    pub contrast: bool,
+    /// Mesopic colour loss (§5.2), pcond `-c`.
+    pub colour: bool,
+    /// Weight the histogram toward the centre of the view, pcond `-w`.
+    pub centre_weighted: bool,
+    /// A linear operator (the scale factor chosen from the mean adaptation), pcond `-l`.
+    pub linear: bool,
+    /// Fixed linear scale instead (implies `linear`): display value = exposure × value
+    /// in Radiance RGB radiance units, pcond `-e`.
+    pub exposure: Option<f64>,
+    /// Constants.
+    pub constants: Constants,
+}
+
+impl Default for Options {
+    /// Histogram adjustment with the linear ceiling and nothing else (pcond without flags).
+    fn default() -> Options {
+        Options {
+            acuity: false,
+            veil: false,
+            contrast: false,
+            colour: false,
+            centre_weighted: false,
+            linear: false,
+            exposure: None,
+            constants: Constants::PAPER,
+        }
+    }
+}
+
+impl Options {
+    /// All human-vision effects (pcond `-h`).
+    pub fn human() -> Options {
+        Options {
+            acuity: true,
+            veil: true,
+            contrast: true,
+            colour: true,
+            ..Options::default()
+        }
+    }
+}
+
+/// What was done, for `-v` and tests.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The view the foveal image was sized from.
+    pub view: View,
+    /// Foveal image size.
+    pub foveal_size: (usize, usize),
+    /// Histogram of (veiled) adaptation luminances.
+    pub histogram: Histogram,
+    /// The steps actually applied (after the skips).
+    pub applied: Options,
+    /// Why steps asked for were skipped.
+    pub notes: Vec<String>,
+    /// The brightness mapping, when not linear.
+    pub map: Option<BrightnessMap>,
+    /// Linear scale factor applied to the values (linear mode).
+    pub linear_scale: Option<f64>,
+    /// cd/m² per unit Y of the input values.
+    pub cd_per_unit: f64,
+    /// Display range.
+    pub display: Display,
+}
+
+impl Report {
+    /// The mapping at the histogram bin centres: (world cd/m², display cd/m²).
+    pub fn mapping_table(&self) -> Vec<(f64, f64)> {
+        let h = &self.histogram;
+        let r = &self.display.range;
+        (0..BINS)
+            .map(|i| {
+                let lw = (h.b_min + (i as f64 + 0.5) * h.bin_width()).exp();
+                let ld = match (&self.map, self.linear_scale) {
+                    (Some(m), _) => m.display_luminance(lw),
+                    (None, Some(s)) => {
+                        (lw * s / self.cd_per_unit * r.ld_max).clamp(r.ld_min(), r.ld_max)
+                    }
+                    (None, None) => r.ld_min(),
+                };
+                (lw, ld)
+            })
+            .collect()
+    }
+
+    /// A human-readable account, one step a line.
+    pub fn describe(&self) -> Vec<String> {
+        let mut out = vec![
+            format!(
+                "foveal image {}x{} (1 degree samples) for view {}",
+                self.foveal_size.0,
+                self.foveal_size.1,
+                self.view.to_view_string()
+            ),
+            format!(
+                "adaptation histogram {:.4e} .. {:.4e} cd/m2, {} bins, log-mean {:.4e} cd/m2",
+                self.histogram.b_min.exp(),
+                self.histogram.b_max.exp(),
+                BINS,
+                self.histogram.b_mean.exp()
+            ),
+        ];
+        let a = &self.applied;
+        let on = |b: bool| if b { "on" } else { "off" };
+        out.push(format!(
+            "veil {}, acuity {}, colour {}, centre weighting {}",
+            on(a.veil),
+            on(a.acuity),
+            on(a.colour),
+            on(a.centre_weighted)
+        ));
+        out.extend(self.notes.iter().cloned());
+        match (&self.map, self.linear_scale) {
+            (Some(m), _) => out.push(format!(
+                "histogram adjustment with the {} ceiling, {} trimming pass(es)",
+                if a.contrast {
+                    "human contrast sensitivity"
+                } else {
+                    "linear"
+                },
+                m.iterations
+            )),
+            (None, Some(s)) => out.push(format!("linear mapping, scale {s:.6e}")),
+            _ => {}
+        }
+        out.push(format!(
+            "display {} cd/m2, dynamic range {}:1",
+            self.display.range.ld_max, self.display.range.ld_dyn
+        ));
+        out
+    }
+}
+
+/// The input as RGB triples with unusable values (NaN, ±inf, negative) set to 0.
+fn clean_rgb(img: &Image) -> Vec<f32> {
+    let c = img.channels().count();
+    let n = img.width() as usize * img.height() as usize;
+    let mut out = vec![0.0f32; n * 3];
+    let ok = |v: f32| if v.is_finite() && v > 0.0 { v } else { 0.0 };
+    out.par_chunks_mut(3)
+        .zip(img.data().par_chunks(c))
+        .for_each(|(o, p)| {
+            if c == 1 {
+                let v = ok(p[0]);
+                o.copy_from_slice(&[v, v, v]);
+            } else {
+                o.copy_from_slice(&[ok(p[0]), ok(p[1]), ok(p[2])]);
+            }
+        });
+    out
+}
+
+fn centre_weight(x: usize, y: usize, w: usize, h: usize) -> f64 {
+    // Paraboloid, 0 at 90 samples (degrees) from the centre.
+    let xr = (x as f64 - 0.5 * (w as f64 - 1.0)) / 90.0;
+    let yr = (y as f64 - 0.5 * (h as f64 - 1.0)) / 90.0;
+    (1.0 - xr * xr - yr * yr).max(0.0)
+}
+
+/// Tone-map `img` for `display` with histogram adjustment and the human-vision
+/// effects in `opts`. The result holds display values (1 = Ldmax) in the display's
+/// primaries, clipped to its gamut.
+pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Result<(Image, Report)> {
+    let range = display.range;
+    let usable = |v: f64, min: f64| v > min && v.is_finite();
+    if !(usable(range.ld_max, 0.0) && usable(range.ld_dyn, 1.0)) {
+        return Err(TonemapError::Invalid(format!(
+            "display maximum {} cd/m2 and dynamic range {} must be positive (range > 1)",
+            range.ld_max, range.ld_dyn
+        )));
+    }
+    let cdu = img.cd_per_unit();
+    if !(cdu > 0.0 && cdu.is_finite()) {
+        return Err(TonemapError::Invalid(format!(
+            "the picture's scale ({} cd/m2 per unit) is unusable",
+            cdu
+        )));
+    }
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let grey = img.channels() == Channels::Y;
+    let colorimetry = if grey {
+        Colorimetry::Xyz
+    } else {
+        img.colorimetry
+    };
+    let to_xyz = colorimetry.to_xyz_matrix()?;
+    let k = to_xyz.0[1];
+    let lum =
+        move |c: [f32; 3]| (k[0] * c[0] as f64 + k[1] * c[1] as f64 + k[2] * c[2] as f64) * cdu;
+    let rgb = clean_rgb(img);
+
+    let mut notes = Vec::new();
+    let parsed = match img.view.as_deref().map(View::parse) {
+        Some(Ok(v)) => Some(v),
+        Some(Err(e)) => {
+            notes.push(format!(
+                "the picture's VIEW is unusable ({e}); a 40 degree view is assumed"
+            ));
+            None
+        }
+        None => None,
+    };
+    let view = foveal::effective_view(parsed.as_ref(), img.width(), img.height(), img.pixel_aspect);
+    let proj = view.projection()?;
+    let (fw, fh) = foveal::foveal_size(&proj);
+    let mut fov = foveal::box_downsample(&rgb, w, h, fw, fh);
+
+    let weights = |fov: &FovealImage| -> Vec<f64> {
+        (0..fw * fh)
+            .map(|i| {
+                if opts.centre_weighted {
+                    centre_weight(i % fw, i / fw, fw, fh)
+                } else {
+                    1.0
+                }
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .zip(&fov.data)
+            .map(|(wt, _)| wt)
+            .collect()
+    };
+    let hist_of = |fov: &FovealImage| {
+        let lw: Vec<f64> = fov.data.iter().map(|&c| lum(c)).collect();
+        let wt = weights(fov);
+        (Histogram::from_samples(&lw, |i| wt[i]), lw)
+    };
+    let (mut hist, mut lw) = hist_of(&fov);
+
+    let mut applied = *opts;
+    applied.linear |= opts.exposure.is_some();
+    let world_range = hist.b_max - hist.b_min;
+    let display_range = range.ld_dyn.ln();
+    if world_range <= display_range && !applied.linear {
+        applied.linear = true;
+        notes.push("the display range holds the world range: linear mapping".into());
+    }
+    if applied.veil && world_range < 4.5 {
+        applied.veil = false;
+        notes.push(format!(
+            "veil skipped: world range {:.2} log units is under 4.5",
+            world_range
+        ));
+    }
+    if applied.acuity || applied.colour {
+        let mut left = hist.total * 0.05;
+        let mut i = 0;
+        while i < BINS {
+            left -= hist.bins[i];
+            if left <= 0.0 {
+                break;
+            }
+            i += 1;
+        }
+        let l5 = (hist.b_min + (i as f64 + 0.5) * hist.bin_width()).exp();
+        let pixels_per_degree = (w as f64 / proj.h_size + h as f64 / proj.v_size)
+            / (2.0 * 180.0 / std::f64::consts::PI);
+        if applied.acuity && vision::acuity(l5) >= pixels_per_degree {
+            applied.acuity = false;
+            notes.push(format!(
+                "acuity skipped: at {l5:.3e} cd/m2 (5th percentile) the eye resolves {:.1} cycles/degree, finer than the picture's {pixels_per_degree:.1} pixels/degree",
+                vision::acuity(l5)
+            ));
+        }
+        if applied.colour && l5 >= vision::TOP_MESOPIC {
+            applied.colour = false;
+            notes.push(format!(
+                "colour loss skipped: the 5th percentile {l5:.3e} cd/m2 is photopic"
+            ));
+        }
+    }
+
+    let dirs = if applied.veil || applied.acuity {
+        foveal::sample_directions(&proj, fw, fh)
+    } else {
+        Vec::new()
+    };
+    let share = opts.constants.veil_share;
+    let veil_img = if applied.veil {
+        let v = veil::compute(&fov, &dirs, share);
+        veil::add_to_samples(&mut fov, &v, share);
+        (hist, lw) = hist_of(&fov);
+        Some(v)
+    } else {
+        None
+    };
+
+    let ceiling = if applied.contrast {
+        Ceiling::Human
+    } else {
+        Ceiling::Linear
+    };
+    let map = if applied.linear {
+        None
+    } else {
+        let m = BrightnessMap::build(&hist, range, ceiling);
+        if m.is_none() {
+            applied.linear = true;
+            notes.push("no compression needed: linear mapping".into());
+        }
+        m
+    };
+    let linear_scale = if applied.linear {
+        Some(match opts.exposure {
+            Some(e) => e * img.photometric_scale / RADIANCE_EFFICACY,
+            None => {
+                let mid = (0.5 * (range.ld_max.ln() + range.ld_min().ln())).exp();
+                let avg = hist.b_mean.exp();
+                let ratio = if applied.contrast {
+                    vision::threshold(mid) / vision::threshold(avg)
+                } else {
+                    mid / avg
+                };
+                ratio * cdu / range.ld_max
+            }
+        })
+    } else {
+        None
+    };
+
+    let acuity = if applied.acuity {
+        let amap = AcuityMap::new(&fov, &lw, &dirs, w, h);
+        let pyr = Pyramid::build(&rgb, w, h, amap.levels_needed());
+        Some((amap, pyr))
+    } else {
+        None
+    };
+    let colour = applied.colour.then(|| {
+        ColourLoss::new(
+            to_xyz,
+            cdu,
+            opts.constants.scotopic,
+            colorimetry == Colorimetry::Xyz,
+        )
+    });
+    let to_display = white_balanced_matrix(&colorimetry, &display.colorimetry)?;
+    let y_row = display.colorimetry.luminance_coefficients()?;
+    let (ld_min, ld_max) = (range.ld_min(), range.ld_max);
+
+    let mut out = vec![0.0f32; w * h * 3];
+    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+        match &acuity {
+            Some((amap, pyr)) => {
+                for (x, p) in row.chunks_exact_mut(3).enumerate() {
+                    p.copy_from_slice(&pyr.sample(x, y, amap.rate_at(x, y, w, h)));
+                }
+            }
+            None => row.copy_from_slice(&rgb[y * w * 3..(y + 1) * w * 3]),
+        }
+        if let Some(v) = &veil_img {
+            veil::add_to_row(row, y, h, v, share);
+        }
+        for p in row.chunks_exact_mut(3) {
+            if let Some(c) = &colour {
+                c.apply(p);
+            }
+            let mult = match (&map, linear_scale) {
+                (Some(m), _) => {
+                    let l = lum([p[0], p[1], p[2]]);
+                    if !(l >= L_MIN) {
+                        0.0
+                    } else {
+                        (m.display_luminance(l) - ld_min) / (ld_max - ld_min) * cdu / l
+                    }
+                }
+                (None, Some(s)) => s,
+                (None, None) => 0.0,
+            };
+            let v = to_display.apply([p[0] as f64 * mult, p[1] as f64 * mult, p[2] as f64 * mult]);
+            let v = clip_to_gamut(v, y_row);
+            p[0] = v[0] as f32;
+            p[1] = v[1] as f32;
+            p[2] = v[2] as f32;
+        }
+    });
+    let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
+    result.colorimetry = display.colorimetry;
+    result.photometric_scale = ld_max;
+    result.exposure = 1.0;
+    result.view = img.view.clone();
+    result.pixel_aspect = img.pixel_aspect;
+    result.header = img.header.clone();
+    let report = Report {
+        view,
+        foveal_size: (fw, fh),
+        histogram: hist,
+        applied,
+        notes,
+        map,
+        linear_scale,
+        cd_per_unit: cdu,
+        display: *display,
+    };
+    Ok((result, report))
+}

@@ -1,0 +1,282 @@
+//! Veiling glare (seed App. F §5.1): light scattered in the eye from every other
+//! direction, after Holladay and Moon & Spencer (Eq. 8), computed over the foveal
+//! samples (Eq. 9) with the fast weight of Eq. 10, `cos θ / (2 − 2 cos θ)` in place of
+//! `cos θ / θ²`, then added to the picture (Eq. 11) and to the adaptation samples
+//! (Eq. 12).
+//!
+//! The direct sum costs O(n²) in the number of foveal samples; above
+//! [`DIRECT_SUM_LIMIT`] samples (very wide views) the sum is done as a convolution by
+//! FFT with the weight taken as a function of the angular distance on the foveal grid
+//! (1° per sample), which is exact for angular fisheyes and close for others.
+
+use rayon::prelude::*;
+use rustfft::{num_complex::Complex, FftPlanner};
+
+use crate::foveal::{FovealImage, FOVEAL_DIAMETER};
+
+/// The share of adaptation due to the periphery in the paper (Eq. 8: 1 − 0.913).
+pub const PAPER_VEIL_SHARE: f64 = 0.087;
+/// Radiance pcond's share (`VADAPT`).
+pub const RADIANCE_VEIL_SHARE: f64 = 0.08;
+/// Foveal sample count above which the FFT path is used.
+pub const DIRECT_SUM_LIMIT: usize = 40_000;
+
+/// Eq. 10 weight for the cosine of the angle between two samples (0 behind).
+fn weight(cos: f64) -> f64 {
+    if cos <= 1e-6 {
+        0.0
+    } else {
+        0.5 * cos / (1.0 - cos)
+    }
+}
+
+/// Veil image: Eq. 9 at every foveal sample, `share · Σ Lj wij / Σ wij` over j ≠ i.
+pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage {
+    let n = fov.width * fov.height;
+    let data = if n > DIRECT_SUM_LIMIT {
+        by_fft(fov, share)
+    } else {
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let di = dirs[i];
+                let mut sum = [0.0f64; 3];
+                let mut wsum = 0.0;
+                for (j, (dj, c)) in dirs.iter().zip(&fov.data).enumerate() {
+                    if j == i {
+                        continue;
+                    }
+                    let w = weight(di[0] * dj[0] + di[1] * dj[1] + di[2] * dj[2]);
+                    if w == 0.0 {
+                        continue;
+                    }
+                    sum[0] += w * c[0] as f64;
+                    sum[1] += w * c[1] as f64;
+                    sum[2] += w * c[2] as f64;
+                    wsum += w;
+                }
+                if wsum > 1e-6 {
+                    let k = share / wsum;
+                    [
+                        (sum[0] * k) as f32,
+                        (sum[1] * k) as f32,
+                        (sum[2] * k) as f32,
+                    ]
+                } else {
+                    [sum[0] as f32, sum[1] as f32, sum[2] as f32]
+                }
+            })
+            .collect()
+    };
+    FovealImage {
+        width: fov.width,
+        height: fov.height,
+        data,
+    }
+}
+
+/// Eq. 12: adaptation samples `(1 − share) L + Lv`.
+pub fn add_to_samples(fov: &mut FovealImage, veil: &FovealImage, share: f64) {
+    let k = (1.0 - share) as f32;
+    for (p, v) in fov.data.iter_mut().zip(&veil.data) {
+        for c in 0..3 {
+            p[c] = k * p[c] + v[c];
+        }
+    }
+}
+
+/// Bilinear position of picture row/column `i` of `n` on a foveal axis of `m` samples:
+/// (lower sample, fraction), extrapolating at the picture edges as pcond does.
+pub fn foveal_coordinate(i: usize, n: usize, m: usize) -> (usize, f64) {
+    let t = (i as f64 + 0.5) / n as f64 * m as f64 - 0.5;
+    let mut k = t as i64; // truncation toward zero, like C
+    while k >= m as i64 - 1 {
+        k -= 1;
+    }
+    let k = k.max(0);
+    (k as usize, t - k as f64)
+}
+
+/// Eq. 11 for one picture row: `(1 − share) Lp + Lv(k)`, the veil interpolated
+/// bilinearly between the four nearest foveal samples.
+pub fn add_to_row(row: &mut [f32], y: usize, height: usize, veil: &FovealImage, share: f64) {
+    let width = row.len() / 3;
+    let (vy, dy) = foveal_coordinate(y, height, veil.height);
+    let k = 1.0 - share;
+    for (x, p) in row.chunks_exact_mut(3).enumerate() {
+        let (vx, dx) = foveal_coordinate(x, width, veil.width);
+        for (c, v) in p.iter_mut().enumerate() {
+            let at = |xx: usize, yy: usize| veil.data[yy * veil.width + xx][c] as f64;
+            let lower = (1.0 - dy) * at(vx, vy) + dy * at(vx, vy + 1);
+            let upper = (1.0 - dy) * at(vx + 1, vy) + dy * at(vx + 1, vy + 1);
+            *v = (k * *v as f64 + (1.0 - dx) * lower + dx * upper) as f32;
+        }
+    }
+}
+
+/// The veil sum as a 2-D convolution on the foveal grid (zero padded), with weights
+/// from the angular distance `|Δ| · 1°` and the normalisation `Σ w` convolved the same
+/// way over the samples that exist.
+fn by_fft(fov: &FovealImage, share: f64) -> Vec<[f32; 3]> {
+    let (w, h) = (fov.width, fov.height);
+    let (pw, ph) = ((2 * w).next_power_of_two(), (2 * h).next_power_of_two());
+    let mut planner = FftPlanner::<f64>::new();
+    let fwd_row = planner.plan_fft_forward(pw);
+    let fwd_col = planner.plan_fft_forward(ph);
+    let inv_row = planner.plan_fft_inverse(pw);
+    let inv_col = planner.plan_fft_inverse(ph);
+    let fft2 = |buf: &mut Vec<Complex<f64>>, inverse: bool| {
+        let (r, c) = if inverse {
+            (&inv_row, &inv_col)
+        } else {
+            (&fwd_row, &fwd_col)
+        };
+        buf.par_chunks_mut(pw).for_each(|row| r.process(row));
+        let mut col = vec![Complex::new(0.0, 0.0); ph];
+        for x in 0..pw {
+            for y in 0..ph {
+                col[y] = buf[y * pw + x];
+            }
+            c.process(&mut col);
+            for y in 0..ph {
+                buf[y * pw + x] = col[y];
+            }
+        }
+    };
+    // Kernel, wrapped: offset (dx, dy) at index (dx mod pw, dy mod ph).
+    let mut kernel = vec![Complex::new(0.0, 0.0); pw * ph];
+    for dy in -(h as i64 - 1)..=(h as i64 - 1) {
+        for dx in -(w as i64 - 1)..=(w as i64 - 1) {
+            if dx == 0 && dy == 0 {
+                continue;
+            }
+            let theta = ((dx * dx + dy * dy) as f64).sqrt() * FOVEAL_DIAMETER;
+            let kx = dx.rem_euclid(pw as i64) as usize;
+            let ky = dy.rem_euclid(ph as i64) as usize;
+            kernel[ky * pw + kx] = Complex::new(weight(theta.cos()), 0.0);
+        }
+    }
+    fft2(&mut kernel, false);
+    let convolve = |values: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        let mut buf = vec![Complex::new(0.0, 0.0); pw * ph];
+        for y in 0..h {
+            for x in 0..w {
+                buf[y * pw + x] = Complex::new(values(y * w + x), 0.0);
+            }
+        }
+        fft2(&mut buf, false);
+        for (b, k) in buf.iter_mut().zip(&kernel) {
+            *b *= k;
+        }
+        fft2(&mut buf, true);
+        let norm = (pw * ph) as f64;
+        let mut out = vec![0.0; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                out[y * w + x] = buf[y * pw + x].re / norm;
+            }
+        }
+        out
+    };
+    let wsum = convolve(&|_| 1.0);
+    let chans: Vec<Vec<f64>> = (0..3)
+        .map(|c| convolve(&|i| fov.data[i][c] as f64))
+        .collect();
+    (0..w * h)
+        .map(|i| {
+            let k = if wsum[i] > 1e-6 { share / wsum[i] } else { 0.0 };
+            [
+                (chans[0][i] * k).max(0.0) as f32,
+                (chans[1][i] * k).max(0.0) as f32,
+                (chans[2][i] * k).max(0.0) as f32,
+            ]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::foveal::sample_directions;
+    use candela_image::View;
+
+    fn scene(w: usize, h: usize) -> FovealImage {
+        let mut data = vec![[1.0f32; 3]; w * h];
+        data[(h / 2) * w + w / 2] = [1000.0; 3]; // one glare source
+        FovealImage {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+
+    #[test]
+    fn uniform_field_veil_is_the_share() {
+        let v = View {
+            horiz: 50.0,
+            vert: 30.0,
+            ..View::default()
+        };
+        let p = v.projection().unwrap();
+        let fov = FovealImage {
+            width: 20,
+            height: 12,
+            data: vec![[2.0; 3]; 240],
+        };
+        let veil = compute(&fov, &sample_directions(&p, 20, 12), PAPER_VEIL_SHARE);
+        for s in &veil.data {
+            assert!((s[0] as f64 - 2.0 * PAPER_VEIL_SHARE).abs() < 1e-5);
+        }
+        // Eq. 12 then leaves a uniform field unchanged: 0.913 L + 0.087 L.
+        let mut f = fov.clone();
+        add_to_samples(&mut f, &veil, PAPER_VEIL_SHARE);
+        assert!(f.data.iter().all(|s| (s[0] - 2.0).abs() < 1e-5));
+    }
+
+    #[test]
+    fn veil_falls_off_away_from_a_source() {
+        let v = View {
+            horiz: 60.0,
+            vert: 40.0,
+            ..View::default()
+        };
+        let p = v.projection().unwrap();
+        let fov = scene(41, 27);
+        let veil = compute(&fov, &sample_directions(&p, 41, 27), PAPER_VEIL_SHARE);
+        let at = |x: usize| veil.data[13 * 41 + x][0];
+        assert!(at(21) > at(23) && at(23) > at(27) && at(27) > at(35));
+        // By Eq. 10 the weight ratio between 1 and 2 samples away is ~4 (1/θ²).
+        let near = at(21) - at(40);
+        let far = at(22) - at(40);
+        assert!((near / far - 4.0).abs() < 0.3, "{}", near / far);
+    }
+
+    #[test]
+    fn fft_path_agrees_with_the_direct_sum_on_an_angular_fisheye() {
+        let v = View {
+            kind: candela_image::ViewType::Angular,
+            horiz: 60.0,
+            vert: 60.0,
+            ..View::default()
+        };
+        let p = v.projection().unwrap();
+        let (w, h) = crate::foveal::foveal_size(&p);
+        let fov = scene(w, h);
+        let direct = compute(&fov, &sample_directions(&p, w, h), PAPER_VEIL_SHARE);
+        let fft = by_fft(&fov, PAPER_VEIL_SHARE);
+        let mut worst: f64 = 0.0;
+        for (a, b) in direct.data.iter().zip(&fft) {
+            worst = worst.max(((a[0] - b[0]) / a[0]).abs() as f64);
+        }
+        assert!(worst < 0.05, "worst relative difference {worst}");
+    }
+
+    #[test]
+    fn edge_coordinates_extrapolate_like_pcond() {
+        assert_eq!(foveal_coordinate(0, 100, 10).0, 0);
+        let (k, f) = foveal_coordinate(0, 100, 10);
+        assert!(k == 0 && f < 0.0);
+        let (k, f) = foveal_coordinate(99, 100, 10);
+        assert!(k == 8 && f > 1.0);
+    }
+}
