@@ -7,6 +7,7 @@ mod chart;
 mod color;
 mod demo;
 mod image_cmds;
+mod tonemap_cmds;
 
 use clap::{Parser, Subcommand};
 
@@ -31,6 +32,8 @@ enum Command {
     Convert(image_cmds::ConvertArgs),
     /// Compare two images; exit status 1 when --max-rel is exceeded.
     Compare(image_cmds::CompareArgs),
+    /// Tone-map an HDR picture for a display (histogram adjustment with human vision).
+    Tonemap(tonemap_cmds::TonemapArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -56,6 +59,7 @@ fn main() {
             Ok(false) => std::process::exit(1),
             Err(e) => Err(e),
         },
+        Command::Tonemap(args) => tonemap_cmds::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

@@ -40,11 +40,12 @@ impl DisplayRange {
 }
 
 impl Default for DisplayRange {
-    /// A 100 cd/m² display with a 32:1 range (pcond's defaults).
+    /// A 100 cd/m² display with a 100:1 range (1 to 100 cd/m², the paper's Fig. 7 and
+    /// Radiance 6 pcond's defaults).
     fn default() -> DisplayRange {
         DisplayRange {
             ld_max: 100.0,
-            ld_dyn: 32.0,
+            ld_dyn: 100.0,
         }
     }
 }
@@ -73,9 +74,20 @@ impl Histogram {
     /// of the second bin's count moved into the first, so that the darkest samples are
     /// not all piled on one edge. Samples at the limits are not counted.
     pub fn from_samples(lw: &[f64], weight: impl Fn(usize) -> f64) -> Histogram {
+        Histogram::with_point_samples(lw, weight, &[])
+    }
+
+    /// As [`Histogram::from_samples`], plus single-pixel luminances `points` that
+    /// together weigh as much as the foveal samples (Radiance 6 pcond adds 16 random
+    /// pixels per foveal sample this way; the paper uses foveal samples only).
+    pub fn with_point_samples(
+        lw: &[f64],
+        weight: impl Fn(usize) -> f64,
+        points: &[f32],
+    ) -> Histogram {
         let mut lo = f64::INFINITY;
         let mut hi = 0.0f64;
-        for &l in lw {
+        for l in lw.iter().copied().chain(points.iter().map(|&p| p as f64)) {
             if l.is_finite() {
                 lo = lo.min(l);
                 hi = hi.max(l);
@@ -100,16 +112,24 @@ impl Histogram {
             b_mean: 0.0,
         };
         let mut sum_b = 0.0;
-        for (i, &l) in lw.iter().enumerate() {
+        let mut add = |h: &mut Histogram, l: f64, w: f64| {
             if !(l >= lo + 1e-6) || l >= hi - 1e-6 {
-                continue;
+                return;
             }
             let b = l.ln();
-            let w = weight(i);
             let k = h.bin_of(b);
             sum_b += w * b;
             h.bins[k] += w;
             h.total += w;
+        };
+        for (i, &l) in lw.iter().enumerate() {
+            add(&mut h, l, weight(i));
+        }
+        if !points.is_empty() {
+            let w = h.total / points.len() as f64;
+            for &p in points {
+                add(&mut h, p as f64, w);
+            }
         }
         h.b_mean = if h.total > 0.0 {
             sum_b / h.total
@@ -183,6 +203,18 @@ impl BrightnessMap {
         display: DisplayRange,
         ceiling: Ceiling,
     ) -> Option<BrightnessMap> {
+        Self::build_with(hist, display, ceiling, false)
+    }
+
+    /// As [`BrightnessMap::build`]; with `current_total_tolerance` the iteration stops
+    /// when under 2.5 % of the *current* total was trimmed (Radiance 6 pcond) rather
+    /// than 2.5 % of the original total (the paper's pseudocode).
+    pub fn build_with(
+        hist: &Histogram,
+        display: DisplayRange,
+        ceiling: Ceiling,
+        current_total_tolerance: bool,
+    ) -> Option<BrightnessMap> {
         if !(hist.total > 0.0) {
             return None;
         }
@@ -213,7 +245,12 @@ impl BrightnessMap {
                     map.adjusted[i] = ceil;
                 }
             }
-            if trimmings <= tolerance {
+            let limit = if current_total_tolerance {
+                total * TOLERANCE
+            } else {
+                tolerance
+            };
+            if trimmings <= limit {
                 // The mapping keeps the distribution this last pass was checked
                 // against (the trimmed counts differ from it by under 2.5 %), as
                 // Radiance's pcond does.

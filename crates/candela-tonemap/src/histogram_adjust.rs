@@ -17,6 +17,7 @@ use crate::error::{Result, TonemapError};
 use crate::foveal::{self, FovealImage};
 use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS, L_MIN};
 use crate::mesopic::{ColourLoss, ScotopicModel};
+use crate::point_samples::{self, Drand48};
 use crate::veil;
 use crate::vision;
 
@@ -30,6 +31,9 @@ pub struct Constants {
     pub veil_share: f64,
     /// Scotopic luminance estimate for RGB pictures.
     pub scotopic: ScotopicModel,
+    /// Radiance 6 pcond's histogram: 16 random single-pixel samples per foveal sample
+    /// added at equal total weight, and trimming stopped at 2.5 % of the current total.
+    pub radiance_histogram: bool,
 }
 
 impl Constants {
@@ -37,11 +41,13 @@ impl Constants {
     pub const PAPER: Constants = Constants {
         veil_share: veil::PAPER_VEIL_SHARE,
         scotopic: ScotopicModel::PaperXyz,
+        radiance_histogram: false,
     };
     /// Radiance pcond's values.
     pub const RADIANCE: Constants = Constants {
         veil_share: veil::RADIANCE_VEIL_SHARE,
         scotopic: ScotopicModel::RadianceRgb,
+        radiance_histogram: true,
     };
 }
 
@@ -261,25 +267,22 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     let (fw, fh) = foveal::foveal_size(&proj);
     let mut fov = foveal::box_downsample(&rgb, w, h, fw, fh);
 
-    let weights = |fov: &FovealImage| -> Vec<f64> {
-        (0..fw * fh)
-            .map(|i| {
-                if opts.centre_weighted {
-                    centre_weight(i % fw, i / fw, fw, fh)
-                } else {
-                    1.0
-                }
-            })
-            .collect::<Vec<_>>()
-            .into_iter()
-            .zip(&fov.data)
-            .map(|(wt, _)| wt)
-            .collect()
+    let weight = |i: usize| {
+        if opts.centre_weighted {
+            centre_weight(i % fw, i / fw, fw, fh)
+        } else {
+            1.0
+        }
     };
-    let hist_of = |fov: &FovealImage| {
+    let mut rng = Drand48::default();
+    let mut hist_of = |fov: &FovealImage| {
         let lw: Vec<f64> = fov.data.iter().map(|&c| lum(c)).collect();
-        let wt = weights(fov);
-        (Histogram::from_samples(&lw, |i| wt[i]), lw)
+        let points = if opts.constants.radiance_histogram {
+            point_samples::draw(&rgb, w, h, fw * fh * 16, &mut rng, lum)
+        } else {
+            Vec::new()
+        };
+        (Histogram::with_point_samples(&lw, weight, &points), lw)
     };
     let (mut hist, mut lw) = hist_of(&fov);
 
@@ -349,7 +352,7 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     let map = if applied.linear {
         None
     } else {
-        let m = BrightnessMap::build(&hist, range, ceiling);
+        let m = BrightnessMap::build_with(&hist, range, ceiling, opts.constants.radiance_histogram);
         if m.is_none() {
             applied.linear = true;
             notes.push("no compression needed: linear mapping".into());

@@ -1,0 +1,237 @@
+//! `candela tonemap`: HDR picture in, picture for a display out.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use candela_color::{RgbSpace, Transfer};
+use candela_image::io::{self, Format, WriteSpec};
+use candela_image::Colorimetry;
+use candela_tonemap::{histogram_adjust, Constants, Display, DisplayRange, Options};
+use clap::{ArgAction, Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The tone-mapping operators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Operator {
+    /// Histogram adjustment with human visibility (Ward Larson et al. 1997; seed App. F).
+    Histogram,
+}
+
+/// Which constants the histogram operator uses where the paper and pcond differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ConstantSet {
+    /// The paper's (veil share 0.087, Eq. 13 scotopic luminance on XYZ).
+    Paper,
+    /// Radiance 6 pcond's (veil share 0.08, its RGB scotopic fit, random pixel samples
+    /// in the histogram).
+    Radiance,
+}
+
+/// Options of `candela tonemap`.
+///
+/// The histogram operator's switches are pcond's: `-h` turns on every human-vision
+/// effect, `-a -v -s -c` one each; `-l` or `-e` map linearly. Help is `--help` only,
+/// because `-h` means "human".
+#[derive(Debug, Args)]
+#[command(disable_help_flag = true)]
+pub struct TonemapArgs {
+    /// Input HDR picture (any format `candela info` reads).
+    input: PathBuf,
+    /// Output: PNG/JPEG (display-encoded, 8-bit) or an HDR format holding linear
+    /// display values (1 = the display's maximum), as pcond writes.
+    output: PathBuf,
+    /// Operator.
+    #[arg(long, value_enum, default_value_t = Operator::Histogram)]
+    op: Operator,
+    /// All human-vision effects: acuity, veil, contrast sensitivity, colour (pcond -h).
+    #[arg(short = 'h', action = ArgAction::SetTrue)]
+    human: bool,
+    /// Loss of visual acuity in dim regions (pcond -a).
+    #[arg(short = 'a')]
+    acuity: bool,
+    /// Veiling glare from bright sources (pcond -v).
+    #[arg(short = 'v')]
+    veil: bool,
+    /// Human contrast sensitivity ceiling instead of the linear one (pcond -s).
+    #[arg(short = 's')]
+    sensitivity: bool,
+    /// Loss of colour vision in mesopic and scotopic light (pcond -c).
+    #[arg(short = 'c')]
+    colour: bool,
+    /// Weight the adaptation histogram toward the centre of the view (pcond -w).
+    #[arg(short = 'w')]
+    centre_weighted: bool,
+    /// Linear mapping with the scale chosen from the mean adaptation (pcond -l).
+    #[arg(short = 'l')]
+    linear: bool,
+    /// Fixed linear scale: a factor, or +S / -S stops (pcond -e; implies -l).
+    #[arg(short = 'e', allow_hyphen_values = true)]
+    exposure: Option<String>,
+    /// Display maximum luminance Ldmax, cd/m² (pcond -u).
+    #[arg(short = 'u', default_value_t = 100.0)]
+    ld_max: f64,
+    /// Display dynamic range Ldmax/Ldmin (pcond -d).
+    #[arg(short = 'd', default_value_t = 100.0)]
+    ld_dyn: f64,
+    /// Display primaries and white as 8 numbers: xr yr xg yg xb yb xw yw (pcond -p).
+    #[arg(short = 'p', num_args = 8, value_names = ["XR", "YR", "XG", "YG", "XB", "YB", "XW", "YW"], conflicts_with = "display")]
+    primaries: Option<Vec<f64>>,
+    /// Display colour space by name (srgb, displayp3, rec2020, adobergb, radiance, ...).
+    #[arg(long, default_value = "srgb")]
+    display: String,
+    /// Display gamma instead of the sRGB curve for PNG/JPEG output.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Write the mapping function (world cd/m², display cd/m², one pair a line) here
+    /// (pcond -x).
+    #[arg(short = 'x')]
+    mapping: Option<PathBuf>,
+    /// Constants where the paper and pcond differ (see docs/tonemap.md).
+    #[arg(long, value_enum, default_value_t = ConstantSet::Paper)]
+    constants: ConstantSet,
+    /// JPEG quality, 1..100.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=100))]
+    quality: Option<u8>,
+    /// Print what was done (foveal size, histogram, skipped steps, mapping) on stderr.
+    #[arg(long)]
+    verbose: bool,
+    /// Print help.
+    #[arg(long, action = ArgAction::Help)]
+    help: Option<bool>,
+}
+
+/// pcond's exposure syntax: `+S`/`-S` are stops, a bare number a factor.
+fn parse_exposure(s: &str) -> Result<f64> {
+    let v: f64 = s.parse().with_context(|| format!("-e {s}: not a number"))?;
+    let k = if s.starts_with('+') || s.starts_with('-') {
+        2f64.powf(v)
+    } else {
+        v
+    };
+    if !(k.is_finite() && k > 0.0) {
+        bail!("-e {s}: the exposure factor must be positive");
+    }
+    Ok(k)
+}
+
+fn display_of(args: &TonemapArgs) -> Result<Display> {
+    let colorimetry = match &args.primaries {
+        Some(p) => Colorimetry::Rgb {
+            primaries: [[p[0], p[1]], [p[2], p[3]], [p[4], p[5]]],
+            white: [p[6], p[7]],
+        },
+        None => Colorimetry::from_space(&RgbSpace::by_name(&args.display)?),
+    };
+    colorimetry
+        .to_xyz_matrix()
+        .context("the display primaries do not make an RGB space")?;
+    let transfer = match args.gamma {
+        Some(g) if g.is_finite() && g > 0.0 => Transfer::Gamma(g),
+        Some(g) => bail!("--gamma {g}: must be a positive number"),
+        None => Transfer::Srgb,
+    };
+    if !(args.ld_max.is_finite() && args.ld_max > 0.0) {
+        bail!(
+            "-u {}: the display maximum must be a positive luminance",
+            args.ld_max
+        );
+    }
+    if !(args.ld_dyn.is_finite() && args.ld_dyn > 1.0) {
+        bail!(
+            "-d {}: the display dynamic range must be above 1",
+            args.ld_dyn
+        );
+    }
+    Ok(Display {
+        range: DisplayRange {
+            ld_max: args.ld_max,
+            ld_dyn: args.ld_dyn,
+        },
+        colorimetry,
+        transfer,
+    })
+}
+
+fn spinner(message: &str) -> ProgressBar {
+    let bar = ProgressBar::new_spinner().with_style(
+        ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("valid template"),
+    );
+    bar.set_message(message.to_string());
+    bar.enable_steady_tick(Duration::from_millis(120));
+    bar
+}
+
+/// Run `candela tonemap`.
+pub fn run(args: TonemapArgs) -> Result<()> {
+    let display = display_of(&args)?;
+    let mut spec = WriteSpec::for_path(&args.output, None, None)?;
+    spec.quality = args.quality;
+    let ldr = matches!(spec.format, Format::Png | Format::Jpeg);
+    let mut opts = if args.human {
+        Options::human()
+    } else {
+        Options::default()
+    };
+    opts.acuity |= args.acuity;
+    opts.veil |= args.veil;
+    opts.contrast |= args.sensitivity;
+    opts.colour |= args.colour;
+    opts.centre_weighted = args.centre_weighted;
+    opts.linear = args.linear;
+    opts.exposure = args.exposure.as_deref().map(parse_exposure).transpose()?;
+    opts.constants = match args.constants {
+        ConstantSet::Paper => Constants::PAPER,
+        ConstantSet::Radiance => Constants::RADIANCE,
+    };
+
+    let bar = spinner(&format!("reading {}", args.input.display()));
+    let input = io::read(&args.input)?.image;
+    bar.set_message(format!(
+        "tone mapping {}x{} ({:?})",
+        input.width(),
+        input.height(),
+        args.op
+    ));
+    let (mut out, report) = match args.op {
+        Operator::Histogram => histogram_adjust(&input, &opts, &display)
+            .with_context(|| format!("cannot tone-map {}", args.input.display()))?,
+    };
+    bar.finish_and_clear();
+    if args.verbose {
+        for line in report.describe() {
+            eprintln!("candela tonemap: {line}");
+        }
+    }
+    if let Some(path) = &args.mapping {
+        let text: String = report
+            .mapping_table()
+            .iter()
+            .map(|(w, d)| format!("{w:e} {d:e}\n"))
+            .collect();
+        io::write_bytes(path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let argv: Vec<String> = std::env::args().collect();
+    out.header.push(argv.join(" "));
+    if ldr {
+        candela_tonemap::display::prepare_for_srgb_writer(&mut out, display.transfer);
+    }
+    io::write(&args.output, &out, &spec)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exposure_syntax_is_pconds() {
+        assert_eq!(parse_exposure("2").unwrap(), 2.0);
+        assert_eq!(parse_exposure("+2").unwrap(), 4.0);
+        assert_eq!(parse_exposure("-1").unwrap(), 0.5);
+        assert!(parse_exposure("0").is_err());
+        assert!(parse_exposure("x").is_err());
+    }
+}
