@@ -16,6 +16,14 @@ use indicatif::{ProgressBar, ProgressStyle};
 pub enum Operator {
     /// Histogram adjustment with human visibility (Ward Larson et al. 1997; seed App. F).
     Histogram,
+    /// Ward 1994 contrast-based scale factor (Graphics Gems IV).
+    Ward94,
+    /// Reinhard et al. 2002 photographic tone reproduction, global (--key, --white).
+    Reinhard,
+    /// Reinhard et al. 2002 dodging and burning (--key, --phi, --epsilon).
+    ReinhardLocal,
+    /// Drago et al. 2003 adaptive logarithmic mapping (--bias).
+    Drago,
 }
 
 /// Which constants the histogram operator uses where the paper and pcond differ.
@@ -99,6 +107,82 @@ pub struct TonemapArgs {
     /// Print help.
     #[arg(long, action = ArgAction::Help)]
     help: Option<bool>,
+    #[command(flatten)]
+    classic: ClassicArgs,
+}
+
+/// Parameters of the classic operators (each defaults to its paper's value).
+#[derive(Debug, Args)]
+pub struct ClassicArgs {
+    /// Colour saturation exponent s in C_out = (C_in / L_in)^s L_out (default 1).
+    #[arg(long)]
+    saturation: Option<f64>,
+    /// World adaptation luminance in cd/m² (ward94; default: log-mean luminance).
+    #[arg(long)]
+    adaptation: Option<f64>,
+    /// Key value a (reinhard, reinhard-local; default 0.18).
+    #[arg(long)]
+    key: Option<f64>,
+    /// Lwhite in units of the key-scaled luminance (reinhard; default: the largest).
+    #[arg(long)]
+    white: Option<f64>,
+    /// Sharpening phi (reinhard-local; default 8).
+    #[arg(long)]
+    phi: Option<f64>,
+    /// Activity threshold epsilon (reinhard-local; default 0.05).
+    #[arg(long)]
+    epsilon: Option<f64>,
+    /// Bias b (drago; default 0.85).
+    #[arg(long)]
+    bias: Option<f64>,
+}
+
+/// Run one of the classic operators; the image and a one-line description.
+fn classic(
+    op: Operator,
+    input: &candela_image::Image,
+    a: &ClassicArgs,
+    display: &Display,
+) -> Result<(candela_image::Image, String)> {
+    use candela_tonemap::operators as ops;
+    let sat = a.saturation.unwrap_or(1.0);
+    Ok(match op {
+        Operator::Histogram => unreachable!("handled by histogram_adjust"),
+        Operator::Ward94 => {
+            let o = ops::Ward94Options {
+                adaptation: a.adaptation,
+                saturation: sat,
+            };
+            (ops::ward94(input, &o, display)?, o.describe())
+        }
+        Operator::Reinhard => {
+            let mut o = ops::ReinhardOptions {
+                white: a.white,
+                saturation: sat,
+                ..Default::default()
+            };
+            o.key = a.key.unwrap_or(o.key);
+            (ops::reinhard(input, &o, display)?, o.describe())
+        }
+        Operator::ReinhardLocal => {
+            let mut o = ops::ReinhardLocalOptions {
+                saturation: sat,
+                ..Default::default()
+            };
+            o.key = a.key.unwrap_or(o.key);
+            o.phi = a.phi.unwrap_or(o.phi);
+            o.epsilon = a.epsilon.unwrap_or(o.epsilon);
+            (ops::reinhard_local(input, &o, display)?, o.describe())
+        }
+        Operator::Drago => {
+            let mut o = ops::DragoOptions {
+                saturation: sat,
+                ..Default::default()
+            };
+            o.bias = a.bias.unwrap_or(o.bias);
+            (ops::drago(input, &o, display)?, o.describe())
+        }
+    })
 }
 
 /// pcond's exposure syntax: `+S`/`-S` are stops, a bare number a factor.
@@ -193,17 +277,29 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         input.height(),
         args.op
     ));
-    let (mut out, report) = match args.op {
+    let (mut out, report, line) = match args.op {
         Operator::Histogram => histogram_adjust(&input, &opts, &display)
+            .map(|(o, r)| (o, Some(r), None))
             .with_context(|| format!("cannot tone-map {}", args.input.display()))?,
+        op => {
+            if args.mapping.is_some() {
+                bail!("-x (the mapping function) is written by the histogram operator only");
+            }
+            let (o, line) = classic(op, &input, &args.classic, &display)
+                .with_context(|| format!("cannot tone-map {}", args.input.display()))?;
+            (o, None, Some(line))
+        }
     };
     bar.finish_and_clear();
-    if args.verbose {
+    if let (true, Some(line)) = (args.verbose, &line) {
+        eprintln!("candela tonemap: {line}");
+    }
+    if let (true, Some(report)) = (args.verbose, &report) {
         for line in report.describe() {
             eprintln!("candela tonemap: {line}");
         }
     }
-    if let Some(path) = &args.mapping {
+    if let (Some(path), Some(report)) = (&args.mapping, &report) {
         let text: String = report
             .mapping_table()
             .iter()

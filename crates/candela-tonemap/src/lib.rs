@@ -14,6 +14,7 @@ pub mod foveal;
 pub mod histogram;
 pub mod histogram_adjust;
 pub mod mesopic;
+pub mod operators;
 pub mod point_samples;
 pub mod veil;
 pub mod vision;
