@@ -24,6 +24,10 @@ pub enum Operator {
     ReinhardLocal,
     /// Drago et al. 2003 adaptive logarithmic mapping (--bias).
     Drago,
+    /// Durand and Dorsey 2002 bilateral base/detail (--contrast, --sigma-s, --sigma-r).
+    Durand,
+    /// Ferwerda et al. 1996 photopic/scotopic adaptation (--adaptation).
+    Ferwerda,
 }
 
 /// Which constants the histogram operator uses where the paper and pcond differ.
@@ -117,7 +121,7 @@ pub struct ClassicArgs {
     /// Colour saturation exponent s in C_out = (C_in / L_in)^s L_out (default 1).
     #[arg(long)]
     saturation: Option<f64>,
-    /// World adaptation luminance in cd/m² (ward94; default: log-mean luminance).
+    /// World adaptation luminance in cd/m² (ward94, ferwerda; default: log-mean luminance).
     #[arg(long)]
     adaptation: Option<f64>,
     /// Key value a (reinhard, reinhard-local; default 0.18).
@@ -135,6 +139,15 @@ pub struct ClassicArgs {
     /// Bias b (drago; default 0.85).
     #[arg(long)]
     bias: Option<f64>,
+    /// Target base contrast (durand; default 5).
+    #[arg(long)]
+    contrast: Option<f64>,
+    /// Spatial sigma in pixels (durand; default 2% of the larger side).
+    #[arg(long)]
+    sigma_s: Option<f64>,
+    /// Range sigma in log10 units (durand; default 0.4).
+    #[arg(long)]
+    sigma_r: Option<f64>,
 }
 
 /// Run one of the classic operators; the image and a one-line description.
@@ -181,6 +194,23 @@ fn classic(
             };
             o.bias = a.bias.unwrap_or(o.bias);
             (ops::drago(input, &o, display)?, o.describe())
+        }
+        Operator::Durand => {
+            let mut o = ops::DurandOptions {
+                sigma_s: a.sigma_s,
+                saturation: sat,
+                ..Default::default()
+            };
+            o.contrast = a.contrast.unwrap_or(o.contrast);
+            o.sigma_r = a.sigma_r.unwrap_or(o.sigma_r);
+            (ops::durand(input, &o, display)?, o.describe())
+        }
+        Operator::Ferwerda => {
+            let o = ops::FerwerdaOptions {
+                adaptation: a.adaptation,
+                saturation: sat,
+            };
+            (ops::ferwerda(input, &o, display)?, o.describe())
         }
     })
 }

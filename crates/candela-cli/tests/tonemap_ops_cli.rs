@@ -43,7 +43,14 @@ fn write_scene(path: &Path) {
     io::write(path, &img, &WriteSpec::for_path(path, None, None).unwrap()).unwrap();
 }
 
-const OPS: &[&str] = &["ward94", "reinhard", "reinhard-local", "drago"];
+const OPS: &[&str] = &[
+    "ward94",
+    "reinhard",
+    "reinhard-local",
+    "drago",
+    "durand",
+    "ferwerda",
+];
 
 #[test]
 fn every_operator_writes_a_png() {
