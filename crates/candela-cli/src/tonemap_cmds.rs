@@ -28,6 +28,8 @@ pub enum Operator {
     Durand,
     /// Ferwerda et al. 1996 photopic/scotopic adaptation (--adaptation).
     Ferwerda,
+    /// Fattal et al. 2002 gradient domain compression (--alpha, --beta).
+    Fattal,
 }
 
 /// Which constants the histogram operator uses where the paper and pcond differ.
@@ -112,13 +114,14 @@ pub struct TonemapArgs {
     #[arg(long, action = ArgAction::Help)]
     help: Option<bool>,
     #[command(flatten)]
-    classic: ClassicArgs,
+    classic: Box<ClassicArgs>,
 }
 
 /// Parameters of the classic operators (each defaults to its paper's value).
 #[derive(Debug, Args)]
 pub struct ClassicArgs {
-    /// Colour saturation exponent s in C_out = (C_in / L_in)^s L_out (default 1).
+    /// Colour saturation exponent s in C_out = (C_in / L_in)^s L_out (default 1;
+    /// fattal 0.5).
     #[arg(long)]
     saturation: Option<f64>,
     /// World adaptation luminance in cd/m² (ward94, ferwerda; default: log-mean luminance).
@@ -148,6 +151,12 @@ pub struct ClassicArgs {
     /// Range sigma in log10 units (durand; default 0.4).
     #[arg(long)]
     sigma_r: Option<f64>,
+    /// Alpha as a multiple of the mean gradient (fattal; default 0.1).
+    #[arg(long)]
+    alpha: Option<f64>,
+    /// Gradient attenuation exponent beta (fattal; default 0.85).
+    #[arg(long)]
+    beta: Option<f64>,
 }
 
 /// Run one of the classic operators; the image and a one-line description.
@@ -211,6 +220,13 @@ fn classic(
                 saturation: sat,
             };
             (ops::ferwerda(input, &o, display)?, o.describe())
+        }
+        Operator::Fattal => {
+            let mut o = ops::FattalOptions::default();
+            o.alpha = a.alpha.unwrap_or(o.alpha);
+            o.beta = a.beta.unwrap_or(o.beta);
+            o.saturation = a.saturation.unwrap_or(o.saturation);
+            (ops::fattal(input, &o, display)?, o.describe())
         }
     })
 }

@@ -50,6 +50,7 @@ const OPS: &[&str] = &[
     "drago",
     "durand",
     "ferwerda",
+    "fattal",
 ];
 
 #[test]

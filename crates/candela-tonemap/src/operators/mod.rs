@@ -22,12 +22,14 @@ use crate::error::{Result, TonemapError};
 
 pub mod drago;
 pub mod durand;
+pub mod fattal;
 pub mod ferwerda;
 pub mod reinhard;
 pub mod ward94;
 
 pub use drago::{drago, DragoOptions};
 pub use durand::{durand, DurandOptions};
+pub use fattal::{fattal, FattalOptions};
 pub use ferwerda::{ferwerda, FerwerdaOptions};
 pub use reinhard::{reinhard, reinhard_local, ReinhardLocalOptions, ReinhardOptions};
 pub use ward94::{ward94, Ward94Options};

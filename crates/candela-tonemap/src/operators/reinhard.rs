@@ -16,9 +16,8 @@
 //! φ = 8, ε = 0.05. The surround at scale `s` is the centre at `1.6 s`, so 9 separable
 //! Gaussian blurs (σ = α1 s / √2 = s / 4) serve all scales.
 //!
-//! pfstmo_reinhard02 has the same key, φ and ε, but its local variant (`-s`) uses 8
-//! scales between 1 and 43 pixels on a Gaussian approximation of its own, and it
-//! applies `Lwhite` in the local mode too.
+//! pfstmo_reinhard02 (pfstools 2.2) has the same key, but φ = 1 instead of the paper's
+//! 8, and its local variant (`--scales`) spreads 8 scales between 1 and 43 pixels.
 
 use candela_image::Image;
 use rayon::prelude::*;
