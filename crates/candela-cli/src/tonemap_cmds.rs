@@ -30,6 +30,8 @@ pub enum Operator {
     Ferwerda,
     /// Fattal et al. 2002 gradient domain compression (--alpha, --beta).
     Fattal,
+    /// Ashikhmin 2002 local adaptation by scale selection (--threshold).
+    Ashikhmin,
 }
 
 /// Which constants the histogram operator uses where the paper and pcond differ.
@@ -157,6 +159,9 @@ pub struct ClassicArgs {
     /// Gradient attenuation exponent beta (fattal; default 0.85).
     #[arg(long)]
     beta: Option<f64>,
+    /// Scale-selection threshold (ashikhmin; default 0.5).
+    #[arg(long)]
+    threshold: Option<f64>,
 }
 
 /// Run one of the classic operators; the image and a one-line description.
@@ -227,6 +232,14 @@ fn classic(
             o.beta = a.beta.unwrap_or(o.beta);
             o.saturation = a.saturation.unwrap_or(o.saturation);
             (ops::fattal(input, &o, display)?, o.describe())
+        }
+        Operator::Ashikhmin => {
+            let mut o = ops::AshikhminOptions {
+                saturation: sat,
+                ..Default::default()
+            };
+            o.threshold = a.threshold.unwrap_or(o.threshold);
+            (ops::ashikhmin(input, &o, display)?, o.describe())
         }
     })
 }

@@ -51,6 +51,7 @@ const OPS: &[&str] = &[
     "durand",
     "ferwerda",
     "fattal",
+    "ashikhmin",
 ];
 
 #[test]

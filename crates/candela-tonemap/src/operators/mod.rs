@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use crate::display::{to_display, Display};
 use crate::error::{Result, TonemapError};
 
+pub mod ashikhmin;
 pub mod drago;
 pub mod durand;
 pub mod fattal;
@@ -27,6 +28,7 @@ pub mod ferwerda;
 pub mod reinhard;
 pub mod ward94;
 
+pub use ashikhmin::{ashikhmin, AshikhminOptions};
 pub use drago::{drago, DragoOptions};
 pub use durand::{durand, DurandOptions};
 pub use fattal::{fattal, FattalOptions};
@@ -259,6 +261,68 @@ pub fn gaussian_blur(src: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
     out
 }
 
+/// Box widths (odd) of three successive box filters whose combination has variance
+/// σ² (Kovesi's "fast almost-Gaussian filtering").
+fn box_radii(sigma: f64) -> [usize; 3] {
+    let n = 3.0;
+    let wi = ((12.0 * sigma * sigma / n) + 1.0).sqrt().floor() as usize;
+    let wl = if wi.is_multiple_of(2) { wi - 1 } else { wi };
+    let wu = wl + 2;
+    let wlf = wl as f64;
+    let m = ((12.0 * sigma * sigma - n * wlf * wlf - 4.0 * n * wlf - 3.0 * n) / (-4.0 * wlf - 4.0))
+        .round()
+        .clamp(0.0, 3.0) as usize;
+    [0, 1, 2].map(|i| if i < m { wl / 2 } else { wu / 2 })
+}
+
+/// One box filter of radius `r` along rows of a `w`-wide plane, edges repeated.
+fn box_rows(src: &[f32], dst: &mut [f32], w: usize, r: usize) {
+    let inv = 1.0 / (2 * r + 1) as f32;
+    dst.par_chunks_mut(w)
+        .zip(src.par_chunks(w))
+        .for_each(|(o, row)| {
+            let at = |i: isize| row[i.clamp(0, w as isize - 1) as usize];
+            let mut acc: f32 = (-(r as isize)..=r as isize).map(at).sum();
+            for (x, v) in o.iter_mut().enumerate() {
+                *v = acc * inv;
+                let xi = x as isize;
+                acc += at(xi + r as isize + 1) - at(xi - r as isize);
+            }
+        });
+}
+
+fn transpose_f32(src: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(h).enumerate().for_each(|(x, col)| {
+        for (y, o) in col.iter_mut().enumerate() {
+            *o = src[y * w + x];
+        }
+    });
+    out
+}
+
+/// Gaussian blur in constant time per pixel: exact FIR below σ = 3, three box
+/// filters of the same variance above (peak within 15 % of the Gaussian).
+pub fn gaussian_blur_fast(src: &[f32], w: usize, h: usize, sigma: f64) -> Vec<f32> {
+    if sigma < 3.0 {
+        return gaussian_blur(src, w, h, sigma);
+    }
+    let radii = box_radii(sigma);
+    let mut a = src.to_vec();
+    let mut b = vec![0.0f32; w * h];
+    for &r in &radii {
+        box_rows(&a, &mut b, w, r);
+        std::mem::swap(&mut a, &mut b);
+    }
+    let mut t = transpose_f32(&a, w, h);
+    let mut u = vec![0.0f32; w * h];
+    for &r in &radii {
+        box_rows(&t, &mut u, h, r);
+        std::mem::swap(&mut t, &mut u);
+    }
+    transpose_f32(&t, h, w)
+}
+
 #[cfg(test)]
 pub(crate) mod test_util {
     use super::*;
@@ -364,6 +428,33 @@ mod tests {
         assert!((var - 4.0).abs() < 0.05, "{var}");
         // 1-pixel-wide planes.
         assert_eq!(gaussian_blur(&[1.0, 2.0], 1, 2, 5.0).len(), 2);
+    }
+
+    #[test]
+    fn fast_blur_is_almost_gaussian() {
+        for sigma in [3.0, 5.5, 12.0] {
+            let r = box_radii(sigma);
+            let var: f64 = r
+                .iter()
+                .map(|&r| {
+                    let w = (2 * r + 1) as f64;
+                    (w * w - 1.0) / 12.0
+                })
+                .sum();
+            assert!((var.sqrt() - sigma).abs() / sigma < 0.1, "{sigma}: {r:?}");
+            let (w, h) = (241, 201);
+            let mut d = vec![0.0f32; w * h];
+            let c = 100 * w + 120;
+            d[c] = 1.0;
+            let a = gaussian_blur_fast(&d, w, h, sigma);
+            let b = gaussian_blur(&d, w, h, sigma);
+            let s: f32 = a.iter().sum();
+            assert!((s - 1.0).abs() < 1e-3, "{s}");
+            let peak = (a[c] - b[c]).abs() / b[c];
+            assert!(peak < 0.15, "{sigma}: {peak}");
+        }
+        let c = gaussian_blur_fast(&[3.0; 40], 8, 5, 4.0);
+        assert!(c.iter().all(|v| (v - 3.0).abs() < 1e-5));
     }
 
     #[test]
