@@ -32,6 +32,8 @@ pub enum Operator {
     Fattal,
     /// Ashikhmin 2002 local adaptation by scale selection (--threshold).
     Ashikhmin,
+    /// Pattanaik et al. 2000 visual adaptation, steady state (--adaptation).
+    Pattanaik,
 }
 
 /// Which constants the histogram operator uses where the paper and pcond differ.
@@ -126,7 +128,8 @@ pub struct ClassicArgs {
     /// fattal 0.5).
     #[arg(long)]
     saturation: Option<f64>,
-    /// World adaptation luminance in cd/m² (ward94, ferwerda; default: log-mean luminance).
+    /// World (pattanaik: cone) adaptation luminance in cd/m² (ward94, ferwerda,
+    /// pattanaik; default: log-mean luminance).
     #[arg(long)]
     adaptation: Option<f64>,
     /// Key value a (reinhard, reinhard-local; default 0.18).
@@ -240,6 +243,14 @@ fn classic(
             };
             o.threshold = a.threshold.unwrap_or(o.threshold);
             (ops::ashikhmin(input, &o, display)?, o.describe())
+        }
+        Operator::Pattanaik => {
+            let o = ops::PattanaikOptions {
+                cone_adaptation: a.adaptation,
+                saturation: sat,
+                ..Default::default()
+            };
+            (ops::pattanaik(input, &o, display)?, o.describe())
         }
     })
 }

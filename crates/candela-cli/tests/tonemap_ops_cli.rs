@@ -52,6 +52,7 @@ const OPS: &[&str] = &[
     "ferwerda",
     "fattal",
     "ashikhmin",
+    "pattanaik",
 ];
 
 #[test]

@@ -25,6 +25,7 @@ pub mod drago;
 pub mod durand;
 pub mod fattal;
 pub mod ferwerda;
+pub mod pattanaik;
 pub mod reinhard;
 pub mod ward94;
 
@@ -33,6 +34,7 @@ pub use drago::{drago, DragoOptions};
 pub use durand::{durand, DurandOptions};
 pub use fattal::{fattal, FattalOptions};
 pub use ferwerda::{ferwerda, FerwerdaOptions};
+pub use pattanaik::{pattanaik, pattanaik_sequence, AdaptationState, PattanaikOptions};
 pub use reinhard::{reinhard, reinhard_local, ReinhardLocalOptions, ReinhardOptions};
 pub use ward94::{ward94, Ward94Options};
 
