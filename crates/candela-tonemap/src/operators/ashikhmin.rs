@@ -4,7 +4,8 @@
 //! Local adaptation by scale selection (§4): `L_s` is the Gaussian-weighted mean
 //! luminance at scale `s` (σ = s pixels here), and the adaptation luminance of a pixel
 //! is `L_s` for the largest `s` (1 ≤ s ≤ 10) before the relative difference
-//! `|L_s − L_2s| / L_s` first reaches the threshold 0.5.
+//! `|L_s − L_2s| / L_s` first reaches the threshold 0.5; where the test fails already
+//! at `s = 1` (on an edge) the pixel's own luminance.
 //!
 //! Tone mapping of the adaptation level (§3) through the perceptual capacity function
 //! built from threshold-versus-intensity data (log = natural logarithm):
@@ -80,8 +81,9 @@ pub fn local_adaptation(lum: &[f32], w: usize, h: usize, threshold: f64, smax: u
             planes[s] = Some(gaussian_blur_fast(lum, w, h, s as f64));
         }
     };
-    get(1, &mut planes);
-    let mut la = planes[1].clone().expect("scale 1");
+    // Where even the smallest scale fails the test (at an edge), the pixel adapts to
+    // itself; a blurred value there would darken the dark side of every edge.
+    let mut la = lum.to_vec();
     let mut done = vec![false; w * h];
     let t = threshold as f32;
     for s in 1..=smax {
