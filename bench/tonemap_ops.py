@@ -47,8 +47,8 @@ CASES = [
     ("durand", ["--sigma-s", "40"], ["pfstmo_durand02", "-g"],
      "durand, candela --sigma-s 40, pfstmo -g (original)"),
     ("fattal", [], ["pfstmo_fattal02"], "fattal, defaults"),
-    ("fattal", [], ["pfstmo_fattal02", "-b", "0.85", "-g", "1", "-s", "0.5", "-d", "0"],
-     "fattal, pfstmo -b .85 -g 1 -s .5 -d 0"),
+    ("fattal", [], ["pfstmo_fattal02", "-a", "0.1", "-b", "0.85", "-g", "1", "-s", "0.5", "-d", "0"],
+     "fattal, pfstmo -a .1 -b .85 -g 1 -s .5 -d 0"),
     ("pattanaik", [], ["pfstmo_pattanaik00", "--mul", "179"], "pattanaik, defaults"),
 ]
 
@@ -121,7 +121,8 @@ def main():
     ap.add_argument("--candela", default=None)
     ap.add_argument("--doc", action="store_true")
     ap.add_argument("--size", default="640x480")
-    ap.add_argument("--keep", default=None, help="keep PNG side-by-sides in this folder")
+    ap.add_argument("--keep", default=None,
+                    help="keep side-by-side PNGs (candela left, pfstmo right) in this folder")
     a = ap.parse_args()
     tdir = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
     candela = a.candela or str(Path(tdir) / "release" / "candela")
@@ -131,7 +132,7 @@ def main():
     work = Path(tempfile.mkdtemp(prefix="tmo-bench-"))
     pics = render(work, radiance_bin(), size)
     rows = []
-    for op, extra, pfs, label in CASES:
+    for case, (op, extra, pfs, label) in enumerate(CASES):
         maes, lmaes, p99s, t_c, t_p = [], [], [], 0.0, 0.0
         for s, pic in pics.items():
             ours = work / f"{s}.{op}.pfm"
@@ -154,7 +155,7 @@ def main():
                 k = Path(a.keep)
                 k.mkdir(parents=True, exist_ok=True)
                 side = np.concatenate([A, B], axis=1).astype(np.uint8)
-                iio.imwrite(k / f"{s}-{label.split(',')[0]}-{len(maes)}.png", side)
+                iio.imwrite(k / f"{s}-{case:02d}-{op}.png", side)
         n = len(pics)
         row = {
             "label": label,

@@ -60,7 +60,10 @@ pub struct Prepared {
     pub colorimetry: Option<Colorimetry>,
     /// Matrix rows to CIE XYZ (for the scotopic luminance); identity for grey.
     pub to_xyz: [[f64; 3]; 3],
-    source: Image,
+    /// The picture's view, pixel aspect and header, carried to the result.
+    view: Option<String>,
+    pixel_aspect: f64,
+    header: Vec<String>,
 }
 
 impl Prepared {
@@ -99,10 +102,6 @@ impl Prepared {
                     *l = if y.is_finite() && y > 0.0 { y } else { 0.0 };
                 }
             });
-        let mut source = Image::new(1, 1, Channels::Rgb)?;
-        source.view = img.view.clone();
-        source.pixel_aspect = img.pixel_aspect;
-        source.header = img.header.clone();
         Ok(Prepared {
             width: w,
             height: h,
@@ -111,7 +110,9 @@ impl Prepared {
             cd_per_unit: cdu,
             colorimetry,
             to_xyz,
-            source,
+            view: img.view.clone(),
+            pixel_aspect: img.pixel_aspect,
+            header: img.header.clone(),
         })
     }
 
@@ -147,8 +148,7 @@ impl Prepared {
     /// Colour back by ratio (`C_out = (C_in / L_in)^s · Ld`, `ld` display-relative) and
     /// conversion to the display; black pixels become grey of level `Ld`.
     pub fn finish(&self, ld: &[f32], saturation: f64, display: &Display) -> Result<Image> {
-        let grey = vec![0.0f32; 0];
-        self.finish_with_grey(ld, &grey, saturation, display)
+        self.finish_with_grey(ld, &[], saturation, display)
     }
 
     /// As [`Prepared::finish`], plus an achromatic display-relative level added per
@@ -181,9 +181,9 @@ impl Prepared {
         let mut img = Image::from_data(self.width as u32, self.height as u32, Channels::Rgb, out)?;
         img.colorimetry = self.colorimetry.unwrap_or(display.colorimetry);
         to_display(&mut img, display)?;
-        img.view = self.source.view.clone();
-        img.pixel_aspect = self.source.pixel_aspect;
-        img.header = self.source.header.clone();
+        img.view = self.view.clone();
+        img.pixel_aspect = self.pixel_aspect;
+        img.header = self.header.clone();
         Ok(img)
     }
 }
@@ -486,5 +486,20 @@ mod tests {
         }
         let grey_out = p.finish(&[0.5], 0.0, &linear_display()).unwrap();
         assert!(grey_out.data().iter().all(|v| (v - 0.5).abs() < 2e-3));
+    }
+
+    #[test]
+    fn finish_carries_view_and_header() {
+        let mut img = grey(2, 1, &[1.0, 2.0]);
+        img.view = Some("-vtv -vh 40 -vv 30".into());
+        img.header = vec!["rpict -vf v.vf s.oct".into()];
+        let out = Prepared::new(&img)
+            .unwrap()
+            .finish(&[0.1, 0.2], 1.0, &linear_display())
+            .unwrap();
+        assert_eq!(out.view, img.view);
+        assert_eq!(out.header, img.header);
+        assert_eq!(out.photometric_scale, 100.0);
+        assert_eq!(out.channels(), Channels::Rgb);
     }
 }
