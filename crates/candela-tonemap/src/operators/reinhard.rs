@@ -16,8 +16,10 @@
 //! φ = 8, ε = 0.05. The surround at scale `s` is the centre at `1.6 s`, so 9 separable
 //! Gaussian blurs (σ = α1 s / √2 = s / 4) serve all scales.
 //!
-//! pfstmo_reinhard02 (pfstools 2.2) has the same key, but φ = 1 instead of the paper's
-//! 8, and its local variant (`--scales`) spreads 8 scales between 1 and 43 pixels.
+//! pfstmo_reinhard02 (pfstools 2.2) has the same key and the same default `Lwhite`, but
+//! φ = 1 instead of the paper's 8; its local variant (`--scales`) spreads 8 scales
+//! between 1 and 43 pixels and keeps the scale at which the activity first exceeds ε
+//! (the paper: the largest scale below ε).
 
 use candela_image::Image;
 use rayon::prelude::*;
