@@ -502,4 +502,66 @@ mod tests {
         assert_eq!(out.photometric_scale, 100.0);
         assert_eq!(out.channels(), Channels::Rgb);
     }
+
+    /// Every operator with its defaults on one picture.
+    fn run_all(img: &Image) -> Vec<(&'static str, Result<Image>)> {
+        let d = linear_display();
+        vec![
+            ("ward94", ward94(img, &Ward94Options::default(), &d)),
+            ("ferwerda", ferwerda(img, &FerwerdaOptions::default(), &d)),
+            ("reinhard", reinhard(img, &ReinhardOptions::default(), &d)),
+            (
+                "reinhard-local",
+                reinhard_local(img, &ReinhardLocalOptions::default(), &d),
+            ),
+            ("drago", drago(img, &DragoOptions::default(), &d)),
+            ("durand", durand(img, &DurandOptions::default(), &d)),
+            ("fattal", fattal(img, &FattalOptions::default(), &d)),
+            (
+                "ashikhmin",
+                ashikhmin(img, &AshikhminOptions::default(), &d),
+            ),
+            (
+                "pattanaik",
+                pattanaik(img, &PattanaikOptions::default(), &d),
+            ),
+        ]
+    }
+
+    fn special() -> impl proptest::strategy::Strategy<Value = f32> {
+        use proptest::prelude::*;
+        prop_oneof![
+            6 => 0.0f32..1e4,
+            1 => Just(f32::NAN),
+            1 => Just(f32::INFINITY),
+            1 => Just(f32::NEG_INFINITY),
+            1 => -1e3f32..0.0,
+            1 => Just(0.0f32),
+            1 => Just(f32::MAX),
+            1 => Just(f32::MIN_POSITIVE),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        #[test]
+        fn no_operator_panics_on_hostile_pixels(
+            w in 1u32..9,
+            h in 1u32..9,
+            grey_pic in proptest::bool::ANY,
+            values in proptest::collection::vec(special(), 8 * 8 * 3),
+        ) {
+            let c = if grey_pic { Channels::Y } else { Channels::Rgb };
+            let n = (w * h) as usize * c.count();
+            let img = Image::from_data(w, h, c, values[..n].to_vec()).unwrap();
+            for (name, r) in run_all(&img) {
+                let out = r.unwrap_or_else(|e| panic!("{name}: {e}"));
+                proptest::prop_assert_eq!((out.width(), out.height()), (w, h));
+                proptest::prop_assert!(
+                    out.data().iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+                    "{}: {:?}", name, out.data()
+                );
+            }
+        }
+    }
 }
