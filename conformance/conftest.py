@@ -157,6 +157,13 @@ def record():
 
 
 def pytest_terminal_summary(terminalreporter):
+    import sys
+
+    for name, mod in list(sys.modules.items()):
+        if name.endswith("test_tonemap") and getattr(mod, "RESULTS", None):
+            terminalreporter.section("tone mapping: 8-bit difference from Radiance pcond")
+            for line in mod.pytest_terminal_summary_lines():
+                terminalreporter.write_line(line)
     if not _RECORDS:
         return
     tr = terminalreporter

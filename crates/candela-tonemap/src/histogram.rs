@@ -10,8 +10,9 @@ use crate::vision;
 pub const BINS: usize = 100;
 /// Lowest world luminance considered visible, cd/m² (pcond's `LMIN`).
 pub const L_MIN: f64 = 1e-7;
-/// Highest world luminance considered, cd/m² (pcond's `LMAX`).
-pub const L_MAX: f64 = 1e5;
+/// Highest world luminance considered, cd/m² (Radiance 6 pcond's `LMAX`; the paper
+/// takes the largest spot average, and nothing brighter than this is seen without harm).
+pub const L_MAX: f64 = 1e7;
 /// Iteration stops when fewer than this share of the samples were trimmed (§4.4: 2.5 %).
 pub const TOLERANCE: f64 = 0.025;
 

@@ -1,0 +1,147 @@
+"""Tone mapping conformance: `candela tonemap` (histogram adjustment, seed App. F)
+against Radiance 6 `pcond` from the pyradiance wheel.
+
+Six pictures of different character are rendered here with rpict from the scenes in
+`scenes/` (a sunlit office with a window, a room at night with bare bulbs, a mesopic
+street, a hemispherical fisheye of a sunny sky) or derived from them (the office
+dimmed 300x into the mesopic range, and the office as an XYZE picture, which takes
+pcond's CIE path). Each is mapped by pcond and by candela with the same switches, both
+to sRGB primaries (`pcond -p` with the sRGB chromaticities), and the 8-bit sRGB-encoded
+results are compared: mean absolute difference <= 1 code, 99th percentile <= 4 codes.
+Radiance 6.0a pcond crashes (SIGSEGV) on XYZE input with -c; those cases are expected
+failures of the referee, and candela's run is still required to succeed.
+
+The comparison uses `--constants radiance`, the constants in which pcond departs from
+the paper (veil share 0.08 instead of 0.087, pcond's RGB scotopic fit, 16 random
+single-pixel samples per foveal sample in the histogram). With the paper's constants
+(the default) the differences are measured and reported (see docs/tonemap.md).
+"""
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+SCENES = Path(__file__).parent / "scenes"
+SRGB_PRIMARIES = "0.64 0.33 0.30 0.60 0.15 0.06 0.3127 0.3290".split()
+FLAG_SETS = [[], ["-h"], ["-a"], ["-v"], ["-s"], ["-c"], ["-l"], ["-w"], ["-h", "-w"],
+             ["-v", "-s", "-c"], ["-e", "+1"], ["-h", "-u", "300", "-d", "30"]]
+RESULTS = {}
+
+
+def radiance_env(radiance_bin):
+    env = dict(os.environ)
+    env["PATH"] = f"{radiance_bin}:{env.get('PATH', '')}"
+    env["RAYPATH"] = str(radiance_bin.parent / "lib")
+    return env
+
+
+def run(cmd, env=None, stdout=None, cwd=None):
+    return subprocess.run([str(c) for c in cmd], env=env, stdout=stdout, check=True,
+                          cwd=cwd, stderr=subprocess.PIPE)
+
+
+@pytest.fixture(scope="session")
+def pictures(radiance_bin, tmp_path_factory):
+    """Render (once per session) the six test pictures."""
+    out = tmp_path_factory.mktemp("tonemap")
+    env = radiance_env(radiance_bin)
+    work = out / "scenes"
+    shutil.copytree(SCENES, work)
+    pics = {}
+    for name in ["office", "night", "street", "sky"]:
+        octree = out / f"{name}.oct"
+        with open(octree, "wb") as f:
+            run([radiance_bin / "oconv", f"{name}.rad"], env=env, stdout=f, cwd=work)
+        pic = out / f"{name}.hdr"
+        with open(pic, "wb") as f:
+            run([radiance_bin / "rpict", "-vf", f"{name}.vf", "-x", "320", "-y", "240",
+                 "-ab", "1", "-ad", "256", "-aa", ".2", "-ar", "32", "-ps", "2", "-dj", ".5",
+                 octree], env=env, stdout=f, cwd=work)
+        pics[name] = pic
+    dim = out / "office_dim.hdr"
+    with open(dim, "wb") as f:
+        run([radiance_bin / "pcomb", "-s", "0.0033", pics["office"]], env=env, stdout=f)
+    pics["office_dim"] = dim
+    xyz = out / "office_xyze.hdr"
+    run([radiance_bin / "ra_xyze", pics["office"], xyz], env=env)
+    pics["office_xyze"] = xyz
+    return pics
+
+
+def read_radiance(radiance_bin, path):
+    """Raw pixel values (exposure not undone), top row first."""
+    info = subprocess.run([str(radiance_bin / "getinfo"), "-d", str(path)],
+                          capture_output=True, text=True, check=True).stdout.split()
+    h, w = int(info[-3]), int(info[-1])
+    raw = subprocess.run([str(radiance_bin / "pvalue"), "-h", "-H", "-df", str(path)],
+                         capture_output=True, check=True).stdout
+    return np.frombuffer(raw, dtype=np.float32).reshape(h, w, 3)
+
+
+def srgb8(v):
+    v = np.clip(v, 0.0, 1.0)
+    e = np.where(v <= 0.0031308, 12.92 * v, 1.055 * np.power(v, 1 / 2.4) - 0.055)
+    return np.round(e * 255.0)
+
+
+def compare(radiance_bin, candela_bin, pic, flags, constants, tmp_path):
+    env = radiance_env(radiance_bin)
+    theirs = tmp_path / "pcond.hdr"
+    ours = tmp_path / "ours.png"
+    run([candela_bin, "tonemap", pic, ours, *flags, "--constants", constants])
+    with open(theirs, "wb") as f:
+        r = subprocess.run([str(c) for c in [radiance_bin / "pcond", *flags, "-p", *SRGB_PRIMARIES, pic]],
+                           env=env, stdout=f, stderr=subprocess.PIPE)
+    if r.returncode < 0:
+        # Radiance 6.0a pcond dies (SIGSEGV) on XYZE pictures with -c; ours ran above.
+        pytest.xfail(f"pcond crashed with signal {-r.returncode} on {pic.name} {flags}")
+    assert r.returncode == 0, r.stderr
+    ref = srgb8(read_radiance(radiance_bin, theirs))
+    got = np.asarray(Image.open(ours).convert("RGB")).astype(np.float64)
+    assert got.shape == ref.shape
+    d = np.abs(got - ref)
+    return float(d.mean()), float(np.percentile(d, 99))
+
+
+@pytest.mark.parametrize("flags", FLAG_SETS, ids=lambda f: " ".join(f) or "default")
+@pytest.mark.parametrize("scene", ["office", "night", "street", "sky", "office_dim", "office_xyze"])
+def test_matches_pcond(pictures, radiance_bin, candela_bin, scene, flags, tmp_path):
+    mae, p99 = compare(radiance_bin, candela_bin, pictures[scene], flags, "radiance", tmp_path)
+    RESULTS[("radiance", scene, " ".join(flags) or "-")] = (mae, p99)
+    assert mae <= 1.0 and p99 <= 4.0, f"{scene} {flags}: MAE {mae:.3f}, P99 {p99:.1f}"
+
+
+@pytest.mark.parametrize("flags", [[], ["-h"], ["-v"], ["-c"]], ids=lambda f: " ".join(f) or "default")
+@pytest.mark.parametrize("scene", ["office", "night", "street", "sky", "office_dim"])
+def test_paper_constants_against_pcond(pictures, radiance_bin, candela_bin, scene, flags, tmp_path):
+    """With the paper's constants the output differs from pcond by what the documented
+    differences cause (measured and printed in the summary, see docs/tonemap.md)."""
+    mae, p99 = compare(radiance_bin, candela_bin, pictures[scene], flags, "paper", tmp_path)
+    RESULTS[("paper", scene, " ".join(flags) or "-")] = (mae, p99)
+    # Measured, not bounded: the differences are the documented ones (the histogram
+    # without random pixel samples is the largest; docs/tonemap.md).
+    assert np.isfinite(mae) and np.isfinite(p99)
+
+
+def test_mapping_file_and_verbose_report(pictures, candela_bin, tmp_path):
+    mapping = tmp_path / "map.txt"
+    r = subprocess.run([str(candela_bin), "tonemap", str(pictures["office"]), str(tmp_path / "o.png"),
+                        "-h", "-x", str(mapping), "--verbose"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "foveal image 66x" in r.stderr and "histogram adjustment" in r.stderr
+    rows = np.loadtxt(mapping)
+    assert rows.shape == (100, 2)
+    assert np.all(np.diff(rows[:, 0]) > 0) and np.all(np.diff(rows[:, 1]) >= 0)
+    assert rows[:, 1].min() >= 1.0 - 1e-9 and rows[:, 1].max() <= 100.0 + 1e-9
+
+
+def pytest_terminal_summary_lines():
+    lines = [f"{'constants':9} {'picture':12} {'flags':14} {'MAE':>6} {'P99':>5}"]
+    for (c, s, f), (m, p) in sorted(RESULTS.items()):
+        lines.append(f"{c:9} {s:12} {f:14} {m:6.3f} {p:5.1f}")
+    return lines
