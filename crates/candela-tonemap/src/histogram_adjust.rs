@@ -452,3 +452,108 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     };
     Ok((result, report))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn picture(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> Image {
+        let mut data = Vec::with_capacity((w * h * 3) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                data.extend_from_slice(&f(x, y));
+            }
+        }
+        Image::from_data(w, h, Channels::Rgb, data).unwrap()
+    }
+
+    fn all_options() -> Vec<Options> {
+        let mut v = vec![Options::default(), Options::human()];
+        v.push(Options {
+            linear: true,
+            ..Options::human()
+        });
+        v.push(Options {
+            exposure: Some(2.0),
+            ..Options::default()
+        });
+        v.push(Options {
+            constants: Constants::RADIANCE,
+            centre_weighted: true,
+            ..Options::human()
+        });
+        v
+    }
+
+    fn check_defined(img: &Image) {
+        for opts in all_options() {
+            let (out, _) = histogram_adjust(img, &opts, &Display::default()).unwrap();
+            assert_eq!((out.width(), out.height()), (img.width(), img.height()));
+            assert!(
+                out.data()
+                    .iter()
+                    .all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+                "{opts:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn hostile_pixels_give_a_defined_result() {
+        let bad = picture(40, 30, |x, y| match (x + y) % 5 {
+            0 => [f32::NAN, 1.0, 1.0],
+            1 => [f32::INFINITY, 0.0, 0.0],
+            2 => [-5.0, 2.0, 1.0],
+            3 => [1e30, 1e30, 1e30],
+            _ => [0.01 * x as f32, 0.5, 2.0],
+        });
+        check_defined(&bad);
+    }
+
+    #[test]
+    fn degenerate_sizes_and_black_pictures() {
+        check_defined(&picture(1, 1, |_, _| [1.0, 1.0, 1.0]));
+        check_defined(&picture(1, 57, |_, y| [y as f32, 1.0, 0.1]));
+        check_defined(&picture(61, 1, |x, _| [0.001 * x as f32; 3]));
+        check_defined(&picture(16, 16, |_, _| [0.0; 3]));
+        let grey =
+            Image::from_data(3, 2, Channels::Y, vec![0.0, 1.0, 10.0, 100.0, 1e3, 1e4]).unwrap();
+        check_defined(&grey);
+    }
+
+    #[test]
+    fn unusable_scale_and_display_are_errors() {
+        let mut img = picture(4, 4, |_, _| [1.0; 3]);
+        img.exposure = 0.0;
+        assert!(histogram_adjust(&img, &Options::default(), &Display::default()).is_err());
+        let img = picture(4, 4, |_, _| [1.0; 3]);
+        let mut d = Display::default();
+        d.range.ld_dyn = 1.0;
+        assert!(histogram_adjust(&img, &Options::default(), &d).is_err());
+    }
+
+    #[test]
+    fn window_office_keeps_both_sides_visible() {
+        // Interior 1-30 cd/m², window 3000-10000 cd/m²: histogram adjustment shows the
+        // interior above black and the window below white (§3, Fig. 4), where a
+        // linear map clips one of them.
+        let img = picture(200, 150, |x, y| {
+            let l = if x > 130 && y < 80 {
+                3000.0 + 50.0 * (x - 130) as f32 + 20.0 * y as f32
+            } else {
+                1.0 + ((x * 7 + y * 13) % 30) as f32
+            };
+            [l / 179.0; 3]
+        });
+        let (out, report) =
+            histogram_adjust(&img, &Options::default(), &Display::default()).unwrap();
+        assert!(report.map.is_some());
+        let interior = out.rgb(20, 120)[1];
+        let window = out.rgb(190, 10)[1];
+        assert!(interior > 0.01 && interior < 0.5, "{interior}");
+        assert!(window > 0.5 && window < 1.0, "{window}");
+        // The paper's veil share is used unless the Radiance constants are asked for.
+        assert_eq!(Options::default().constants.veil_share, 0.087);
+        assert_eq!(Constants::RADIANCE.veil_share, 0.08);
+    }
+}
