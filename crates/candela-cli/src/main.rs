@@ -6,6 +6,7 @@
 mod chart;
 mod color;
 mod demo;
+mod falsecolor_cmd;
 mod image_cmds;
 mod tonemap_cmds;
 
@@ -34,6 +35,8 @@ enum Command {
     Compare(image_cmds::CompareArgs),
     /// Tone-map an HDR picture for a display (histogram adjustment with human vision).
     Tonemap(tonemap_cmds::TonemapArgs),
+    /// Show luminance (or illuminance) as a perceptual colour map with a legend.
+    Falsecolor(falsecolor_cmd::FalsecolorArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -60,6 +63,7 @@ fn main() {
             Err(e) => Err(e),
         },
         Command::Tonemap(args) => tonemap_cmds::run(args),
+        Command::Falsecolor(args) => falsecolor_cmd::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

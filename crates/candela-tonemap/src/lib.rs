@@ -10,6 +10,7 @@
 pub mod acuity;
 pub mod display;
 pub mod error;
+pub mod falsecolor;
 pub mod foveal;
 pub mod histogram;
 pub mod histogram_adjust;
