@@ -186,7 +186,9 @@ pub fn run(args: TonemapArgs) -> Result<()> {
     };
 
     let bar = spinner(&format!("reading {}", args.input.display()));
+    let t0 = std::time::Instant::now();
     let input = io::read(&args.input)?.image;
+    let t_read = t0.elapsed();
     bar.set_message(format!(
         "tone mapping {}x{} ({:?})",
         input.width(),
@@ -197,6 +199,7 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         Operator::Histogram => histogram_adjust(&input, &opts, &display)
             .with_context(|| format!("cannot tone-map {}", args.input.display()))?,
     };
+    let t_map = t0.elapsed() - t_read;
     bar.finish_and_clear();
     if args.verbose {
         for line in report.describe() {
@@ -219,6 +222,15 @@ pub fn run(args: TonemapArgs) -> Result<()> {
     }
     io::write(&args.output, &out, &spec)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
+    if args.verbose {
+        let t_write = t0.elapsed() - t_read - t_map;
+        eprintln!(
+            "candela tonemap: read {:.3} s, map {:.3} s, write {:.3} s",
+            t_read.as_secs_f64(),
+            t_map.as_secs_f64(),
+            t_write.as_secs_f64()
+        );
+    }
     Ok(())
 }
 

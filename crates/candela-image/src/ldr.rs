@@ -550,9 +550,18 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     } else {
         255.0
     };
+    // 8-bit sRGB codes by lookup: code i covers linear values from the decoded
+    // midpoint below it, so `round(255 encode(v))` is the number of midpoints <= v
+    // (the same result without a power function per sample).
+    let midpoints: Vec<f64> = (0..255)
+        .map(|i| Transfer::Srgb.decode((i as f64 + 0.5) / 255.0))
+        .collect();
     let quantise = |v: f32, colour: bool| -> u16 {
         let v = if colour { v as f64 * k } else { v as f64 };
         let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+        if colour && max == 255.0 {
+            return midpoints.partition_point(|&t| t <= v) as u16;
+        }
         let e = if colour { Transfer::Srgb.encode(v) } else { v };
         (e * max).round().clamp(0.0, max) as u16
     };
@@ -592,7 +601,7 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
                 samples.iter().map(|&v| v as u8).collect()
             };
             let mut png = Vec::new();
-            PngEncoder::new_with_quality(&mut png, CompressionType::Default, FilterType::Adaptive)
+            PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
                 .write_image(&bytes, w, h, colour_type(sixteen))
                 .map_err(|e| wrap(e, "writing PNG"))?;
             // Colour and text chunks right after IHDR (8 + 25 bytes).
@@ -625,6 +634,26 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn eight_bit_lookup_equals_rounding_the_curve() {
+        let n = 40_000u32;
+        let data: Vec<f32> = (0..n)
+            .flat_map(|i| {
+                let v = (i as f32 / n as f32).powi(3) * 1.1;
+                [v, v * 0.5, 1.0 - v.min(1.0)]
+            })
+            .collect();
+        let mut img = Image::from_data(n, 1, Channels::Rgb, data.clone()).unwrap();
+        img.colorimetry = Colorimetry::srgb();
+        let png = encode(&img, &WriteOptions::default()).unwrap();
+        let (back, _) = decode(&png).unwrap();
+        let code = |v: f64| (Transfer::Srgb.encode(v.clamp(0.0, 1.0)) * 255.0).round();
+        for (a, b) in data.iter().zip(back.data()) {
+            assert_eq!(code(*a as f64), code(*b as f64), "{a}");
+        }
+    }
+
     use super::*;
 
     /// Linear sRGB values covering 0..1 and a little beyond.

@@ -301,6 +301,68 @@ impl BrightnessMap {
     pub fn display_luminance(&self, lw: f64) -> f64 {
         self.display_brightness(lw).exp()
     }
+
+    /// The per-pixel multiplier `(Ld − Ldmin) / (Ldmax − Ldmin) · k / Lw` tabulated over
+    /// log world luminance, for mapping millions of pixels without an `exp` each.
+    pub fn multiplier_table(&self, k: f64) -> MultiplierTable {
+        let n = MultiplierTable::NODES;
+        let (ld_min, ld_max) = (self.display.ld_min(), self.display.ld_max);
+        let step = (self.b_max - self.b_min) / n as f64;
+        let f = |b: f64| {
+            let lw = b.exp();
+            (self.display_luminance(lw) - ld_min) / (ld_max - ld_min) * k / lw
+        };
+        // Nodes just inside the limits, where the mapping is continuous.
+        let values = (0..=n)
+            .map(|i| {
+                let b = (self.b_min + i as f64 * step).clamp(self.b_min + 2e-6, self.b_max - 2e-6);
+                f(b)
+            })
+            .collect();
+        MultiplierTable {
+            b_min: self.b_min,
+            b_max: self.b_max,
+            inv_step: 1.0 / step,
+            values,
+            high_end: k,
+        }
+    }
+}
+
+/// [`BrightnessMap::multiplier_table`]: the multiplier at evenly spaced log luminances,
+/// linearly interpolated (relative error under 1e-4 at 16384 nodes).
+#[derive(Debug, Clone)]
+pub struct MultiplierTable {
+    b_min: f64,
+    b_max: f64,
+    inv_step: f64,
+    values: Vec<f64>,
+    high_end: f64,
+}
+
+impl MultiplierTable {
+    /// Table size.
+    pub const NODES: usize = 16384;
+
+    /// Multiplier at world luminance `lw` (0 below [`L_MIN`]).
+    pub fn at(&self, lw: f64) -> f64 {
+        if !(lw >= L_MIN) {
+            return 0.0;
+        }
+        let b = (lw as f32).ln() as f64;
+        if b <= self.b_min + 1e-6 {
+            // Ld = Ldmin: black.
+            return 0.0;
+        }
+        if b >= self.b_max - 1e-6 {
+            // Ld = Ldmax.
+            return self.high_end / lw;
+        }
+        let x = (b - self.b_min) * self.inv_step;
+        let i = (x as usize).min(self.values.len() - 2);
+        let f = x - i as f64;
+        self.values[i] * (1.0 - f) + self.values[i + 1] * f
+    }
 }
 
 #[cfg(test)]
@@ -354,6 +416,27 @@ mod tests {
         // luminances well below the world ratio of ~100).
         let ratio = m.display_luminance(1000.0) / m.display_luminance(300.0);
         assert!(ratio < 1.2, "{ratio}");
+    }
+
+    #[test]
+    fn multiplier_table_matches_the_mapping() {
+        let s = two_cluster_samples();
+        let h = Histogram::from_samples(&s, |_| 1.0);
+        let d = DisplayRange::default();
+        let m = BrightnessMap::build(&h, d, Ceiling::Linear).unwrap();
+        let t = m.multiplier_table(179.0);
+        for i in 0..5000 {
+            let lw = (h.b_min + (h.b_max - h.b_min) * (i as f64 + 0.5) / 5000.0).exp();
+            let want =
+                (m.display_luminance(lw) - d.ld_min()) / (d.ld_max - d.ld_min()) * 179.0 / lw;
+            let got = t.at(lw);
+            assert!(
+                (got - want).abs() <= 2e-4 * want.abs() + 1e-12,
+                "{lw}: {got} vs {want}"
+            );
+        }
+        assert_eq!(t.at(0.0), 0.0);
+        assert!((t.at(1e6) - 179.0 / 1e6).abs() < 1e-15);
     }
 
     #[test]

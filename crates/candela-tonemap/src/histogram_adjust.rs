@@ -15,7 +15,7 @@ use crate::acuity::{AcuityMap, Pyramid};
 use crate::display::{clip_to_gamut, white_balanced_matrix, Display};
 use crate::error::{Result, TonemapError};
 use crate::foveal::{self, FovealImage};
-use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS, L_MIN};
+use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS};
 use crate::mesopic::{ColourLoss, ScotopicModel};
 use crate::point_samples::{self, Drand48};
 use crate::veil;
@@ -193,8 +193,17 @@ impl Report {
     }
 }
 
-/// The input as RGB triples with unusable values (NaN, ±inf, negative) set to 0.
-fn clean_rgb(img: &Image) -> Vec<f32> {
+/// The input as RGB triples with unusable values (NaN, ±inf, negative) set to 0;
+/// borrowed when the picture is RGB and clean already.
+fn clean_rgb(img: &Image) -> std::borrow::Cow<'_, [f32]> {
+    let ok = |v: &f32| v.is_finite() && *v >= 0.0;
+    if img.channels() == Channels::Rgb && img.data().par_iter().all(ok) {
+        return std::borrow::Cow::Borrowed(img.data());
+    }
+    std::borrow::Cow::Owned(cleaned_copy(img))
+}
+
+fn cleaned_copy(img: &Image) -> Vec<f32> {
     let c = img.channels().count();
     let n = img.width() as usize * img.height() as usize;
     let mut out = vec![0.0f32; n * 3];
@@ -394,8 +403,9 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     });
     let to_display = white_balanced_matrix(&colorimetry, &display.colorimetry)?;
     let y_row = display.colorimetry.luminance_coefficients()?;
-    let (ld_min, ld_max) = (range.ld_min(), range.ld_max);
+    let table = map.as_ref().map(|m| m.multiplier_table(cdu));
 
+    let veil_columns = veil_img.as_ref().map(|v| veil::row_positions(w, v));
     let mut out = vec![0.0f32; w * h * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
         match &acuity {
@@ -406,22 +416,15 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
             }
             None => row.copy_from_slice(&rgb[y * w * 3..(y + 1) * w * 3]),
         }
-        if let Some(v) = &veil_img {
-            veil::add_to_row(row, y, h, v, share);
+        if let (Some(v), Some(cols)) = (&veil_img, &veil_columns) {
+            veil::add_to_row(row, y, h, v, share, cols);
         }
         for p in row.chunks_exact_mut(3) {
             if let Some(c) = &colour {
                 c.apply(p);
             }
-            let mult = match (&map, linear_scale) {
-                (Some(m), _) => {
-                    let l = lum([p[0], p[1], p[2]]);
-                    if !(l >= L_MIN) {
-                        0.0
-                    } else {
-                        (m.display_luminance(l) - ld_min) / (ld_max - ld_min) * cdu / l
-                    }
-                }
+            let mult = match (&table, linear_scale) {
+                (Some(t), _) => t.at(lum([p[0], p[1], p[2]])),
                 (None, Some(s)) => s,
                 (None, None) => 0.0,
             };
@@ -434,7 +437,7 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     });
     let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
     result.colorimetry = display.colorimetry;
-    result.photometric_scale = ld_max;
+    result.photometric_scale = range.ld_max;
     result.exposure = 1.0;
     result.view = img.view.clone();
     result.pixel_aspect = img.pixel_aspect;

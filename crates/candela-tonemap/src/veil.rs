@@ -36,34 +36,34 @@ pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage 
     let data = if n > DIRECT_SUM_LIMIT {
         by_fft(fov, share)
     } else {
+        // Structure of arrays, so the inner loop vectorises.
+        let col = |k: usize| -> Vec<f64> { dirs.iter().map(|d| d[k]).collect() };
+        let (dx, dy, dz) = (col(0), col(1), col(2));
+        let chan = |k: usize| -> Vec<f64> { fov.data.iter().map(|c| c[k] as f64).collect() };
+        let (c0, c1, c2) = (chan(0), chan(1), chan(2));
         (0..n)
             .into_par_iter()
             .map(|i| {
                 let di = dirs[i];
-                let mut sum = [0.0f64; 3];
-                let mut wsum = 0.0;
-                for (j, (dj, c)) in dirs.iter().zip(&fov.data).enumerate() {
-                    if j == i {
-                        continue;
-                    }
-                    let w = weight(di[0] * dj[0] + di[1] * dj[1] + di[2] * dj[2]);
-                    if w == 0.0 {
-                        continue;
-                    }
-                    sum[0] += w * c[0] as f64;
-                    sum[1] += w * c[1] as f64;
-                    sum[2] += w * c[2] as f64;
+                let (mut s0, mut s1, mut s2, mut wsum) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+                for j in 0..n {
+                    let cos = di[0] * dx[j] + di[1] * dy[j] + di[2] * dz[j];
+                    // Eq. 10; the sample itself (cos = 1) and those behind are left out.
+                    let w = if cos > 1e-6 && j != i {
+                        0.5 * cos / (1.0 - cos)
+                    } else {
+                        0.0
+                    };
+                    s0 += w * c0[j];
+                    s1 += w * c1[j];
+                    s2 += w * c2[j];
                     wsum += w;
                 }
                 if wsum > 1e-6 {
                     let k = share / wsum;
-                    [
-                        (sum[0] * k) as f32,
-                        (sum[1] * k) as f32,
-                        (sum[2] * k) as f32,
-                    ]
+                    [(s0 * k) as f32, (s1 * k) as f32, (s2 * k) as f32]
                 } else {
-                    [sum[0] as f32, sum[1] as f32, sum[2] as f32]
+                    [s0 as f32, s1 as f32, s2 as f32]
                 }
             })
             .collect()
@@ -97,19 +97,42 @@ pub fn foveal_coordinate(i: usize, n: usize, m: usize) -> (usize, f64) {
     (k as usize, t - k as f64)
 }
 
+/// Precomputed horizontal interpolation positions for [`add_to_row`].
+pub fn row_positions(width: usize, veil: &FovealImage) -> Vec<(usize, f64)> {
+    (0..width)
+        .map(|x| foveal_coordinate(x, width, veil.width))
+        .collect()
+}
+
 /// Eq. 11 for one picture row: `(1 − share) Lp + Lv(k)`, the veil interpolated
-/// bilinearly between the four nearest foveal samples.
-pub fn add_to_row(row: &mut [f32], y: usize, height: usize, veil: &FovealImage, share: f64) {
-    let width = row.len() / 3;
+/// bilinearly between the four nearest foveal samples. `columns` comes from
+/// [`row_positions`].
+pub fn add_to_row(
+    row: &mut [f32],
+    y: usize,
+    height: usize,
+    veil: &FovealImage,
+    share: f64,
+    columns: &[(usize, f64)],
+) {
     let (vy, dy) = foveal_coordinate(y, height, veil.height);
     let k = 1.0 - share;
-    for (x, p) in row.chunks_exact_mut(3).enumerate() {
-        let (vx, dx) = foveal_coordinate(x, width, veil.width);
+    // The veil row at this picture row, interpolated vertically once.
+    let line: Vec<[f64; 3]> = (0..veil.width)
+        .map(|vx| {
+            let a = veil.data[vy * veil.width + vx];
+            let b = veil.data[(vy + 1) * veil.width + vx];
+            [
+                (1.0 - dy) * a[0] as f64 + dy * b[0] as f64,
+                (1.0 - dy) * a[1] as f64 + dy * b[1] as f64,
+                (1.0 - dy) * a[2] as f64 + dy * b[2] as f64,
+            ]
+        })
+        .collect();
+    for (p, &(vx, dx)) in row.chunks_exact_mut(3).zip(columns) {
+        let (lo, hi) = (line[vx], line[vx + 1]);
         for (c, v) in p.iter_mut().enumerate() {
-            let at = |xx: usize, yy: usize| veil.data[yy * veil.width + xx][c] as f64;
-            let lower = (1.0 - dy) * at(vx, vy) + dy * at(vx, vy + 1);
-            let upper = (1.0 - dy) * at(vx + 1, vy) + dy * at(vx + 1, vy + 1);
-            *v = (k * *v as f64 + (1.0 - dx) * lower + dx * upper) as f32;
+            *v = (k * *v as f64 + (1.0 - dx) * lo[c] + dx * hi[c]) as f32;
         }
     }
 }
