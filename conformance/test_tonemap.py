@@ -128,6 +128,44 @@ def test_paper_constants_against_pcond(pictures, radiance_bin, candela_bin, scen
     assert np.isfinite(mae) and np.isfinite(p99)
 
 
+def test_macbethcal_correction_matches_pcond_f(pictures, radiance_bin, candela_bin, tmp_path):
+    """pcond -f: a device correction file made by Radiance's own macbethcal from a
+    chart picture whose patches went through a known distortion."""
+    env = radiance_env(radiance_bin)
+    patches = np.array([
+        [.18, .11, .08], [.56, .36, .28], [.16, .21, .34], [.12, .15, .08], [.27, .23, .43],
+        [.19, .47, .41], [.62, .26, .06], [.10, .11, .38], [.53, .12, .14], [.13, .06, .15],
+        [.39, .51, .09], [.69, .40, .05], [.05, .05, .28], [.09, .29, .09], [.44, .04, .05],
+        [.81, .60, .02], [.51, .12, .31], [.00, .22, .38], [.87, .87, .86], [.58, .59, .59],
+        [.36, .36, .36], [.19, .19, .19], [.09, .09, .09], [.03, .03, .03]])
+    shown = 0.8 * np.power(patches, 1.15) * np.array([1.05, 1.0, 0.9])
+    chart = np.zeros((400, 600, 3), np.float32)
+    for i, c in enumerate(shown):
+        r, k = divmod(i, 6)
+        chart[r * 100 + 10:r * 100 + 90, k * 100 + 10:k * 100 + 90] = c
+    raw = tmp_path / "chart.f32"
+    chart.astype("<f4").tofile(raw)
+    pic = tmp_path / "chart.hdr"
+    with open(pic, "wb") as f:
+        run([radiance_bin / "pvalue", "-r", "-df", "-h", "-H", "-y", "400", "+x", "600", raw],
+            env=env, stdout=f)
+    cal = tmp_path / "chart.cal"
+    run([radiance_bin / "macbethcal", "-p", "0", "399", "599", "399", "0", "0", "599", "0", pic, cal],
+        env=env)
+    for flags in [[], ["-h"]]:
+        theirs = tmp_path / "pcond.hdr"
+        with open(theirs, "wb") as f:
+            run([radiance_bin / "pcond", *flags, "-f", cal, pictures["office"]], env=env, stdout=f)
+        ours = tmp_path / "ours.png"
+        run([candela_bin, "tonemap", pictures["office"], ours, *flags, "-f", cal,
+             "--constants", "radiance"])
+        ref = srgb8(read_radiance(radiance_bin, theirs))
+        got = np.asarray(Image.open(ours).convert("RGB")).astype(np.float64)
+        d = np.abs(got - ref)
+        RESULTS[("radiance", "office -f", " ".join(flags) or "-")] = (d.mean(), np.percentile(d, 99))
+        assert d.mean() <= 1.0 and np.percentile(d, 99) <= 4.0
+
+
 def test_mapping_file_and_verbose_report(pictures, candela_bin, tmp_path):
     mapping = tmp_path / "map.txt"
     r = subprocess.run([str(candela_bin), "tonemap", str(pictures["office"]), str(tmp_path / "o.png"),

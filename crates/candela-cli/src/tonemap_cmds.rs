@@ -7,7 +7,8 @@ use anyhow::{bail, Context, Result};
 use candela_color::{RgbSpace, Transfer};
 use candela_image::io::{self, Format, WriteSpec};
 use candela_image::Colorimetry;
-use candela_tonemap::{histogram_adjust, Constants, Display, DisplayRange, Options};
+use candela_tonemap::calibration::MacbethCalibration;
+use candela_tonemap::{histogram_adjust_calibrated, Constants, Display, DisplayRange, Options};
 use clap::{ArgAction, Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -77,6 +78,10 @@ pub struct TonemapArgs {
     /// Display primaries and white as 8 numbers: xr yr xg yg xb yb xw yw (pcond -p).
     #[arg(short = 'p', num_args = 8, value_names = ["XR", "YR", "XG", "YG", "XB", "YB", "XW", "YW"], conflicts_with = "display")]
     primaries: Option<Vec<f64>>,
+    /// Device colour correction computed by Radiance's macbethcal (pcond -f): replaces
+    /// the conversion to the display primaries.
+    #[arg(short = 'f', conflicts_with = "primaries")]
+    calibration: Option<PathBuf>,
     /// Display colour space by name (srgb, displayp3, rec2020, adobergb, radiance, ...).
     #[arg(long, default_value = "srgb")]
     display: String,
@@ -185,6 +190,11 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         ConstantSet::Radiance => Constants::RADIANCE,
     };
 
+    let calibration = args
+        .calibration
+        .as_deref()
+        .map(MacbethCalibration::read)
+        .transpose()?;
     let bar = spinner(&format!("reading {}", args.input.display()));
     let t0 = std::time::Instant::now();
     let input = io::read(&args.input)?.image;
@@ -196,8 +206,10 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         args.op
     ));
     let (mut out, report) = match args.op {
-        Operator::Histogram => histogram_adjust(&input, &opts, &display)
-            .with_context(|| format!("cannot tone-map {}", args.input.display()))?,
+        Operator::Histogram => {
+            histogram_adjust_calibrated(&input, &opts, &display, calibration.as_ref())
+                .with_context(|| format!("cannot tone-map {}", args.input.display()))?
+        }
     };
     let t_map = t0.elapsed() - t_read;
     bar.finish_and_clear();

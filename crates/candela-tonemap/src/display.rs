@@ -84,6 +84,45 @@ pub fn clip_to_gamut(c: [f64; 3], luminance_row: [f64; 3]) -> [f64; 3] {
     c.map(|v| (k * v + (1.0 - k) * y).clamp(0.0, 1.0))
 }
 
+/// Clip a colour into the box `lower`..`upper` by desaturating toward the grey of the
+/// same brightness between the box's black and white corners (Radiance `clipgamut`
+/// with a device gamut).
+pub fn clip_between(
+    c: [f64; 3],
+    luminance_row: [f64; 3],
+    lower: [f64; 3],
+    upper: [f64; 3],
+) -> [f64; 3] {
+    let c = c.map(|v| if v.is_nan() { 0.0 } else { v });
+    let cl = c.map(|v| v.clamp(0.0, 1.0));
+    let brt = luminance_row[0] * cl[0] + luminance_row[1] * cl[1] + luminance_row[2] * cl[2];
+    let bmin = (lower[0] + lower[1] + lower[2]) / 3.0;
+    let bmax = (upper[0] + upper[1] + upper[2]) / 3.0;
+    if brt < bmin {
+        return lower;
+    }
+    if brt > bmax {
+        return upper;
+    }
+    let v = (brt - bmin) / (bmax - bmin);
+    let grey: [f64; 3] = std::array::from_fn(|i| v * upper[i] + (1.0 - v) * lower[i]);
+    let mut k: f64 = 1.0;
+    let mut clipped = false;
+    for i in 0..3 {
+        if c[i] < lower[i] {
+            k = k.min((lower[i] - grey[i]) / (c[i] - grey[i]));
+            clipped = true;
+        } else if c[i] > upper[i] {
+            k = k.min((upper[i] - grey[i]) / (c[i] - grey[i]));
+            clipped = true;
+        }
+    }
+    if !clipped {
+        return c;
+    }
+    std::array::from_fn(|i| k * c[i] + (1.0 - k) * grey[i])
+}
+
 /// Convert display-relative values (1 = display white) of any colorimetry to the
 /// display's primaries, white-balanced and clipped to the gamut; the image's
 /// colorimetry becomes the display's and its photometric scale Ldmax.

@@ -12,6 +12,7 @@ use candela_image::{Channels, Colorimetry, Image, View};
 use rayon::prelude::*;
 
 use crate::acuity::{AcuityMap, Pyramid};
+use crate::calibration::MacbethCalibration;
 use crate::display::{clip_to_gamut, white_balanced_matrix, Display};
 use crate::error::{Result, TonemapError};
 use crate::foveal::{self, FovealImage};
@@ -232,6 +233,18 @@ fn centre_weight(x: usize, y: usize, w: usize, h: usize) -> f64 {
 /// effects in `opts`. The result holds display values (1 = Ldmax) in the display's
 /// primaries, clipped to its gamut.
 pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Result<(Image, Report)> {
+    histogram_adjust_calibrated(img, opts, display, None)
+}
+
+/// As [`histogram_adjust`], with the display colours corrected by a `macbethcal` file
+/// (pcond `-f`) instead of converted to the display primaries: the corrected values are
+/// the device's own.
+pub fn histogram_adjust_calibrated(
+    img: &Image,
+    opts: &Options,
+    display: &Display,
+    calibration: Option<&MacbethCalibration>,
+) -> Result<(Image, Report)> {
     let range = display.range;
     let usable = |v: f64, min: f64| v > min && v.is_finite();
     if !(usable(range.ld_max, 0.0) && usable(range.ld_dyn, 1.0)) {
@@ -428,8 +441,11 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
                 (None, Some(s)) => s,
                 (None, None) => 0.0,
             };
-            let v = to_display.apply([p[0] as f64 * mult, p[1] as f64 * mult, p[2] as f64 * mult]);
-            let v = clip_to_gamut(v, y_row);
+            let c = [p[0] as f64 * mult, p[1] as f64 * mult, p[2] as f64 * mult];
+            let v = match calibration {
+                Some(cal) => cal.apply(c, k),
+                None => clip_to_gamut(to_display.apply(c), y_row),
+            };
             p[0] = v[0] as f32;
             p[1] = v[1] as f32;
             p[2] = v[2] as f32;

@@ -8,6 +8,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod acuity;
+pub mod calibration;
 pub mod display;
 pub mod error;
 pub mod falsecolor;
@@ -22,4 +23,6 @@ pub mod vision;
 pub use display::Display;
 pub use error::{Result, TonemapError};
 pub use histogram::DisplayRange;
-pub use histogram_adjust::{histogram_adjust, Constants, Options, Report};
+pub use histogram_adjust::{
+    histogram_adjust, histogram_adjust_calibrated, Constants, Options, Report,
+};
