@@ -124,6 +124,8 @@ pub struct Report {
     pub cd_per_unit: f64,
     /// Display range.
     pub display: Display,
+    /// Seconds spent in each stage.
+    pub timings: Vec<(&'static str, f64)>,
 }
 
 impl Report {
@@ -190,6 +192,12 @@ impl Report {
             "display {} cd/m2, dynamic range {}:1",
             self.display.range.ld_max, self.display.range.ld_dyn
         ));
+        let stages: Vec<String> = self
+            .timings
+            .iter()
+            .map(|(name, t)| format!("{name} {t:.3} s"))
+            .collect();
+        out.push(format!("stages: {}", stages.join(", ")));
         out
     }
 }
@@ -271,7 +279,13 @@ pub fn histogram_adjust_calibrated(
     let k = to_xyz.0[1];
     let lum =
         move |c: [f32; 3]| (k[0] * c[0] as f64 + k[1] * c[1] as f64 + k[2] * c[2] as f64) * cdu;
+    let clock = std::time::Instant::now();
+    let mut timings = Vec::new();
+    let lap = |name: &'static str, timings: &mut Vec<(&'static str, f64)>| {
+        timings.push((name, clock.elapsed().as_secs_f64()));
+    };
     let rgb = clean_rgb(img);
+    lap("input", &mut timings);
 
     let mut notes = Vec::new();
     let parsed = match img.view.as_deref().map(View::parse) {
@@ -307,6 +321,7 @@ pub fn histogram_adjust_calibrated(
         (Histogram::with_point_samples(&lw, weight, &points), lw)
     };
     let (mut hist, mut lw) = hist_of(&fov);
+    lap("foveal image and histogram", &mut timings);
 
     let mut applied = *opts;
     applied.linear |= opts.exposure.is_some();
@@ -366,6 +381,7 @@ pub fn histogram_adjust_calibrated(
         None
     };
 
+    lap("veil", &mut timings);
     let ceiling = if applied.contrast {
         Ceiling::Human
     } else {
@@ -418,6 +434,7 @@ pub fn histogram_adjust_calibrated(
     let y_row = display.colorimetry.luminance_coefficients()?;
     let table = map.as_ref().map(|m| m.multiplier_table(cdu));
 
+    lap("mapping and acuity set-up", &mut timings);
     let veil_columns = veil_img.as_ref().map(|v| veil::row_positions(w, v));
     let mut out = vec![0.0f32; w * h * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
@@ -451,6 +468,14 @@ pub fn histogram_adjust_calibrated(
             p[2] = v[2] as f32;
         }
     });
+    lap("pixels", &mut timings);
+    // Stage durations from the cumulative laps.
+    let mut last = 0.0;
+    for t in timings.iter_mut() {
+        let cum = t.1;
+        t.1 = cum - last;
+        last = cum;
+    }
     let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
     result.colorimetry = display.colorimetry;
     result.photometric_scale = range.ld_max;
@@ -468,6 +493,7 @@ pub fn histogram_adjust_calibrated(
         linear_scale,
         cd_per_unit: cdu,
         display: *display,
+        timings,
     };
     Ok((result, report))
 }

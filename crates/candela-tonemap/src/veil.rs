@@ -48,8 +48,10 @@ pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage 
                 let (mut s0, mut s1, mut s2, mut wsum) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
                 for j in 0..n {
                     let cos = di[0] * dx[j] + di[1] * dy[j] + di[2] * dz[j];
-                    // Eq. 10; the sample itself (cos = 1) and those behind are left out.
-                    let w = if cos > 1e-6 && j != i {
+                    // Eq. 10; the sample itself (cos = 1: distinct samples are over
+                    // half a degree apart, cos < 1 - 3e-5) and those behind are left
+                    // out, without a branch on j so that the loop vectorises.
+                    let w = if cos > 1e-6 && cos < 1.0 - 1e-9 {
                         0.5 * cos / (1.0 - cos)
                     } else {
                         0.0
