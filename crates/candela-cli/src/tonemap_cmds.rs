@@ -7,7 +7,8 @@ use anyhow::{bail, Context, Result};
 use candela_color::{RgbSpace, Transfer};
 use candela_image::io::{self, Format, WriteSpec};
 use candela_image::Colorimetry;
-use candela_tonemap::{histogram_adjust, Constants, Display, DisplayRange, Options};
+use candela_tonemap::calibration::MacbethCalibration;
+use candela_tonemap::{histogram_adjust_calibrated, Constants, Display, DisplayRange, Options};
 use clap::{ArgAction, Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -95,6 +96,10 @@ pub struct TonemapArgs {
     /// Display primaries and white as 8 numbers: xr yr xg yg xb yb xw yw (pcond -p).
     #[arg(short = 'p', num_args = 8, value_names = ["XR", "YR", "XG", "YG", "XB", "YB", "XW", "YW"], conflicts_with = "display")]
     primaries: Option<Vec<f64>>,
+    /// Device colour correction computed by Radiance's macbethcal (pcond -f): replaces
+    /// the conversion to the display primaries.
+    #[arg(short = 'f', conflicts_with = "primaries")]
+    calibration: Option<PathBuf>,
     /// Display colour space by name (srgb, displayp3, rec2020, adobergb, radiance, ...).
     #[arg(long, default_value = "srgb")]
     display: String,
@@ -339,8 +344,15 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         ConstantSet::Radiance => Constants::RADIANCE,
     };
 
+    let calibration = args
+        .calibration
+        .as_deref()
+        .map(MacbethCalibration::read)
+        .transpose()?;
     let bar = spinner(&format!("reading {}", args.input.display()));
+    let t0 = std::time::Instant::now();
     let input = io::read(&args.input)?.image;
+    let t_read = t0.elapsed();
     bar.set_message(format!(
         "tone mapping {}x{} ({:?})",
         input.width(),
@@ -348,18 +360,24 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         args.op
     ));
     let (mut out, report, line) = match args.op {
-        Operator::Histogram => histogram_adjust(&input, &opts, &display)
-            .map(|(o, r)| (o, Some(r), None))
-            .with_context(|| format!("cannot tone-map {}", args.input.display()))?,
+        Operator::Histogram => {
+            histogram_adjust_calibrated(&input, &opts, &display, calibration.as_ref())
+                .map(|(o, r)| (o, Some(r), None))
+                .with_context(|| format!("cannot tone-map {}", args.input.display()))?
+        }
         op => {
             if args.mapping.is_some() {
                 bail!("-x (the mapping function) is written by the histogram operator only");
+            }
+            if calibration.is_some() {
+                bail!("-f (device correction) is applied by the histogram operator only");
             }
             let (o, line) = classic(op, &input, &args.classic, &display)
                 .with_context(|| format!("cannot tone-map {}", args.input.display()))?;
             (o, None, Some(line))
         }
     };
+    let t_map = t0.elapsed() - t_read;
     bar.finish_and_clear();
     if let (true, Some(line)) = (args.verbose, &line) {
         eprintln!("candela tonemap: {line}");
@@ -385,6 +403,15 @@ pub fn run(args: TonemapArgs) -> Result<()> {
     }
     io::write(&args.output, &out, &spec)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
+    if args.verbose {
+        let t_write = t0.elapsed() - t_read - t_map;
+        eprintln!(
+            "candela tonemap: read {:.3} s, map {:.3} s, write {:.3} s",
+            t_read.as_secs_f64(),
+            t_map.as_secs_f64(),
+            t_write.as_secs_f64()
+        );
+    }
     Ok(())
 }
 

@@ -12,10 +12,11 @@ use candela_image::{Channels, Colorimetry, Image, View};
 use rayon::prelude::*;
 
 use crate::acuity::{AcuityMap, Pyramid};
+use crate::calibration::MacbethCalibration;
 use crate::display::{clip_to_gamut, white_balanced_matrix, Display};
 use crate::error::{Result, TonemapError};
 use crate::foveal::{self, FovealImage};
-use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS, L_MIN};
+use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS};
 use crate::mesopic::{ColourLoss, ScotopicModel};
 use crate::point_samples::{self, Drand48};
 use crate::veil;
@@ -123,6 +124,8 @@ pub struct Report {
     pub cd_per_unit: f64,
     /// Display range.
     pub display: Display,
+    /// Seconds spent in each stage.
+    pub timings: Vec<(&'static str, f64)>,
 }
 
 impl Report {
@@ -189,12 +192,27 @@ impl Report {
             "display {} cd/m2, dynamic range {}:1",
             self.display.range.ld_max, self.display.range.ld_dyn
         ));
+        let stages: Vec<String> = self
+            .timings
+            .iter()
+            .map(|(name, t)| format!("{name} {t:.3} s"))
+            .collect();
+        out.push(format!("stages: {}", stages.join(", ")));
         out
     }
 }
 
-/// The input as RGB triples with unusable values (NaN, ±inf, negative) set to 0.
-fn clean_rgb(img: &Image) -> Vec<f32> {
+/// The input as RGB triples with unusable values (NaN, ±inf, negative) set to 0;
+/// borrowed when the picture is RGB and clean already.
+fn clean_rgb(img: &Image) -> std::borrow::Cow<'_, [f32]> {
+    let ok = |v: &f32| v.is_finite() && *v >= 0.0;
+    if img.channels() == Channels::Rgb && img.data().par_iter().all(ok) {
+        return std::borrow::Cow::Borrowed(img.data());
+    }
+    std::borrow::Cow::Owned(cleaned_copy(img))
+}
+
+fn cleaned_copy(img: &Image) -> Vec<f32> {
     let c = img.channels().count();
     let n = img.width() as usize * img.height() as usize;
     let mut out = vec![0.0f32; n * 3];
@@ -223,6 +241,18 @@ fn centre_weight(x: usize, y: usize, w: usize, h: usize) -> f64 {
 /// effects in `opts`. The result holds display values (1 = Ldmax) in the display's
 /// primaries, clipped to its gamut.
 pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Result<(Image, Report)> {
+    histogram_adjust_calibrated(img, opts, display, None)
+}
+
+/// As [`histogram_adjust`], with the display colours corrected by a `macbethcal` file
+/// (pcond `-f`) instead of converted to the display primaries: the corrected values are
+/// the device's own.
+pub fn histogram_adjust_calibrated(
+    img: &Image,
+    opts: &Options,
+    display: &Display,
+    calibration: Option<&MacbethCalibration>,
+) -> Result<(Image, Report)> {
     let range = display.range;
     let usable = |v: f64, min: f64| v > min && v.is_finite();
     if !(usable(range.ld_max, 0.0) && usable(range.ld_dyn, 1.0)) {
@@ -249,7 +279,13 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     let k = to_xyz.0[1];
     let lum =
         move |c: [f32; 3]| (k[0] * c[0] as f64 + k[1] * c[1] as f64 + k[2] * c[2] as f64) * cdu;
+    let clock = std::time::Instant::now();
+    let mut timings = Vec::new();
+    let lap = |name: &'static str, timings: &mut Vec<(&'static str, f64)>| {
+        timings.push((name, clock.elapsed().as_secs_f64()));
+    };
     let rgb = clean_rgb(img);
+    lap("input", &mut timings);
 
     let mut notes = Vec::new();
     let parsed = match img.view.as_deref().map(View::parse) {
@@ -285,6 +321,7 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
         (Histogram::with_point_samples(&lw, weight, &points), lw)
     };
     let (mut hist, mut lw) = hist_of(&fov);
+    lap("foveal image and histogram", &mut timings);
 
     let mut applied = *opts;
     applied.linear |= opts.exposure.is_some();
@@ -344,6 +381,7 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
         None
     };
 
+    lap("veil", &mut timings);
     let ceiling = if applied.contrast {
         Ceiling::Human
     } else {
@@ -394,8 +432,10 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
     });
     let to_display = white_balanced_matrix(&colorimetry, &display.colorimetry)?;
     let y_row = display.colorimetry.luminance_coefficients()?;
-    let (ld_min, ld_max) = (range.ld_min(), range.ld_max);
+    let table = map.as_ref().map(|m| m.multiplier_table(cdu));
 
+    lap("mapping and acuity set-up", &mut timings);
+    let veil_columns = veil_img.as_ref().map(|v| veil::row_positions(w, v));
     let mut out = vec![0.0f32; w * h * 3];
     out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
         match &acuity {
@@ -406,35 +446,39 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
             }
             None => row.copy_from_slice(&rgb[y * w * 3..(y + 1) * w * 3]),
         }
-        if let Some(v) = &veil_img {
-            veil::add_to_row(row, y, h, v, share);
+        if let (Some(v), Some(cols)) = (&veil_img, &veil_columns) {
+            veil::add_to_row(row, y, h, v, share, cols);
         }
         for p in row.chunks_exact_mut(3) {
             if let Some(c) = &colour {
                 c.apply(p);
             }
-            let mult = match (&map, linear_scale) {
-                (Some(m), _) => {
-                    let l = lum([p[0], p[1], p[2]]);
-                    if !(l >= L_MIN) {
-                        0.0
-                    } else {
-                        (m.display_luminance(l) - ld_min) / (ld_max - ld_min) * cdu / l
-                    }
-                }
+            let mult = match (&table, linear_scale) {
+                (Some(t), _) => t.at(lum([p[0], p[1], p[2]])),
                 (None, Some(s)) => s,
                 (None, None) => 0.0,
             };
-            let v = to_display.apply([p[0] as f64 * mult, p[1] as f64 * mult, p[2] as f64 * mult]);
-            let v = clip_to_gamut(v, y_row);
+            let c = [p[0] as f64 * mult, p[1] as f64 * mult, p[2] as f64 * mult];
+            let v = match calibration {
+                Some(cal) => cal.apply(c, k),
+                None => clip_to_gamut(to_display.apply(c), y_row),
+            };
             p[0] = v[0] as f32;
             p[1] = v[1] as f32;
             p[2] = v[2] as f32;
         }
     });
+    lap("pixels", &mut timings);
+    // Stage durations from the cumulative laps.
+    let mut last = 0.0;
+    for t in timings.iter_mut() {
+        let cum = t.1;
+        t.1 = cum - last;
+        last = cum;
+    }
     let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
     result.colorimetry = display.colorimetry;
-    result.photometric_scale = ld_max;
+    result.photometric_scale = range.ld_max;
     result.exposure = 1.0;
     result.view = img.view.clone();
     result.pixel_aspect = img.pixel_aspect;
@@ -449,6 +493,112 @@ pub fn histogram_adjust(img: &Image, opts: &Options, display: &Display) -> Resul
         linear_scale,
         cd_per_unit: cdu,
         display: *display,
+        timings,
     };
     Ok((result, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn picture(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> Image {
+        let mut data = Vec::with_capacity((w * h * 3) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                data.extend_from_slice(&f(x, y));
+            }
+        }
+        Image::from_data(w, h, Channels::Rgb, data).unwrap()
+    }
+
+    fn all_options() -> Vec<Options> {
+        let mut v = vec![Options::default(), Options::human()];
+        v.push(Options {
+            linear: true,
+            ..Options::human()
+        });
+        v.push(Options {
+            exposure: Some(2.0),
+            ..Options::default()
+        });
+        v.push(Options {
+            constants: Constants::RADIANCE,
+            centre_weighted: true,
+            ..Options::human()
+        });
+        v
+    }
+
+    fn check_defined(img: &Image) {
+        for opts in all_options() {
+            let (out, _) = histogram_adjust(img, &opts, &Display::default()).unwrap();
+            assert_eq!((out.width(), out.height()), (img.width(), img.height()));
+            assert!(
+                out.data()
+                    .iter()
+                    .all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+                "{opts:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn hostile_pixels_give_a_defined_result() {
+        let bad = picture(40, 30, |x, y| match (x + y) % 5 {
+            0 => [f32::NAN, 1.0, 1.0],
+            1 => [f32::INFINITY, 0.0, 0.0],
+            2 => [-5.0, 2.0, 1.0],
+            3 => [1e30, 1e30, 1e30],
+            _ => [0.01 * x as f32, 0.5, 2.0],
+        });
+        check_defined(&bad);
+    }
+
+    #[test]
+    fn degenerate_sizes_and_black_pictures() {
+        check_defined(&picture(1, 1, |_, _| [1.0, 1.0, 1.0]));
+        check_defined(&picture(1, 57, |_, y| [y as f32, 1.0, 0.1]));
+        check_defined(&picture(61, 1, |x, _| [0.001 * x as f32; 3]));
+        check_defined(&picture(16, 16, |_, _| [0.0; 3]));
+        let grey =
+            Image::from_data(3, 2, Channels::Y, vec![0.0, 1.0, 10.0, 100.0, 1e3, 1e4]).unwrap();
+        check_defined(&grey);
+    }
+
+    #[test]
+    fn unusable_scale_and_display_are_errors() {
+        let mut img = picture(4, 4, |_, _| [1.0; 3]);
+        img.exposure = 0.0;
+        assert!(histogram_adjust(&img, &Options::default(), &Display::default()).is_err());
+        let img = picture(4, 4, |_, _| [1.0; 3]);
+        let mut d = Display::default();
+        d.range.ld_dyn = 1.0;
+        assert!(histogram_adjust(&img, &Options::default(), &d).is_err());
+    }
+
+    #[test]
+    fn window_office_keeps_both_sides_visible() {
+        // Interior 1-30 cd/m², window 3000-10000 cd/m²: histogram adjustment shows the
+        // interior above black and the window below white (§3, Fig. 4), where a
+        // linear map clips one of them.
+        let img = picture(200, 150, |x, y| {
+            let l = if x > 130 && y < 80 {
+                3000.0 + 50.0 * (x - 130) as f32 + 20.0 * y as f32
+            } else {
+                1.0 + ((x * 7 + y * 13) % 30) as f32
+            };
+            [l / 179.0; 3]
+        });
+        let (out, report) =
+            histogram_adjust(&img, &Options::default(), &Display::default()).unwrap();
+        assert!(report.map.is_some());
+        let interior = out.rgb(20, 120)[1];
+        let window = out.rgb(190, 10)[1];
+        assert!(interior > 0.01 && interior < 0.5, "{interior}");
+        assert!(window > 0.5 && window < 1.0, "{window}");
+        // The paper's veil share is used unless the Radiance constants are asked for.
+        assert_eq!(Options::default().constants.veil_share, 0.087);
+        assert_eq!(Constants::RADIANCE.veil_share, 0.08);
+    }
 }

@@ -9,7 +9,9 @@
 //!    white).
 //! 3. [`Prepared::finish`] puts the colour back by ratio,
 //!    `C_out = (C_in / L_in)^s · Ld` with `s` the saturation (1 keeps the colour), and
-//!    converts to the display's primaries with [`crate::display::to_display`].
+//!    converts to the display's primaries with [`crate::display::to_display`]. The
+//!    result is RGB (an alpha channel is not carried over) with the input's view and
+//!    header.
 //!
 //! The operators are written for speed on two cores: rayon over rows, no allocation
 //! per pixel, separable or FFT filters.
