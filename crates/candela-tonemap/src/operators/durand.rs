@@ -15,7 +15,9 @@
 //! `z ≈ σs / 2` and interpolated bilinearly back to full resolution.
 //!
 //! Paper values: σs = 2 % of the picture size, σr = 0.4, contrast 5. pfstmo_durand02
-//! uses σs = 40 pixels whatever the size, the same σr and base contrast 5.
+//! uses σs = 40 pixels whatever the size, and works on natural logarithms: its σr 0.4
+//! and "base contrast 5" are in ln units (a 148:1 base range), with the 1st
+//! percentile of the base anchored at e^−4.3 instead of the maximum at white.
 
 use candela_image::Image;
 use rayon::prelude::*;
