@@ -36,31 +36,49 @@ pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage 
     let data = if n > DIRECT_SUM_LIMIT {
         by_fft(fov, share)
     } else {
-        // Structure of arrays, so the inner loop vectorises.
-        let col = |k: usize| -> Vec<f64> { dirs.iter().map(|d| d[k]).collect() };
-        let (dx, dy, dz) = (col(0), col(1), col(2));
-        let chan = |k: usize| -> Vec<f64> { fov.data.iter().map(|c| c[k] as f64).collect() };
-        let (c0, c1, c2) = (chan(0), chan(1), chan(2));
+        // Structure of arrays padded to whole lanes, with one accumulator per lane,
+        // so that the inner loop vectorises (a single running sum would force the
+        // additions into sequence).
+        const LANES: usize = 8;
+        // Blocks of LANES samples: direction x, y, z and colour r, g, b.
+        let blocks: Vec<[[f64; LANES]; 6]> = (0..n.div_ceil(LANES))
+            .map(|b| {
+                let mut blk = [[0.0f64; LANES]; 6];
+                for l in 0..LANES {
+                    let j = b * LANES + l;
+                    if j < n {
+                        for k in 0..3 {
+                            blk[k][l] = dirs[j][k];
+                            blk[3 + k][l] = fov.data[j][k] as f64;
+                        }
+                    }
+                }
+                blk
+            })
+            .collect();
         (0..n)
             .into_par_iter()
             .map(|i| {
                 let di = dirs[i];
-                let (mut s0, mut s1, mut s2, mut wsum) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-                for j in 0..n {
-                    let cos = di[0] * dx[j] + di[1] * dy[j] + di[2] * dz[j];
-                    // Eq. 10; the sample itself (cos = 1: distinct samples are over
-                    // half a degree apart, cos < 1 - 3e-5) and those behind are left
-                    // out, without a branch on j so that the loop vectorises.
-                    let w = if cos > 1e-6 && cos < 1.0 - 1e-9 {
-                        0.5 * cos / (1.0 - cos)
-                    } else {
-                        0.0
-                    };
-                    s0 += w * c0[j];
-                    s1 += w * c1[j];
-                    s2 += w * c2[j];
-                    wsum += w;
+                let mut acc = [[0.0f64; LANES]; 4];
+                for blk in &blocks {
+                    for l in 0..LANES {
+                        let cos = di[0] * blk[0][l] + di[1] * blk[1][l] + di[2] * blk[2][l];
+                        // Eq. 10; the sample itself (cos = 1: distinct samples are over
+                        // half a degree apart, cos < 1 - 3e-5) and those behind are
+                        // left out without a branch on the index.
+                        let w = if cos > 1e-6 && cos < 1.0 - 1e-9 {
+                            0.5 * cos / (1.0 - cos)
+                        } else {
+                            0.0
+                        };
+                        acc[0][l] += w * blk[3][l];
+                        acc[1][l] += w * blk[4][l];
+                        acc[2][l] += w * blk[5][l];
+                        acc[3][l] += w;
+                    }
                 }
+                let [s0, s1, s2, wsum] = acc.map(|a| a.iter().sum::<f64>());
                 if wsum > 1e-6 {
                     let k = share / wsum;
                     [(s0 * k) as f32, (s1 * k) as f32, (s2 * k) as f32]
