@@ -44,13 +44,10 @@ pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage 
         let blocks: Vec<[[f64; LANES]; 6]> = (0..n.div_ceil(LANES))
             .map(|b| {
                 let mut blk = [[0.0f64; LANES]; 6];
-                for l in 0..LANES {
-                    let j = b * LANES + l;
-                    if j < n {
-                        for k in 0..3 {
-                            blk[k][l] = dirs[j][k];
-                            blk[3 + k][l] = fov.data[j][k] as f64;
-                        }
+                for (l, j) in (b * LANES..((b + 1) * LANES).min(n)).enumerate() {
+                    for k in 0..3 {
+                        blk[k][l] = dirs[j][k];
+                        blk[3 + k][l] = fov.data[j][k] as f64;
                     }
                 }
                 blk
