@@ -1,0 +1,337 @@
+//! Exposure alignment by median threshold bitmaps (Ward, "Fast, robust image registration
+//! for compositing high dynamic range photographs from hand-held exposures", Journal of
+//! Graphics Tools 8(2), 2003).
+//!
+//! Each exposure's grey image is thresholded at its own median, which splits the pixels
+//! in the same place whatever the exposure; pixels within `noise` codes of the median are
+//! excluded (the exclusion bitmap), since noise flips them. The translation between two
+//! exposures minimises the share of differing bits among the non-excluded ones. The
+//! search runs on an image pyramid down to about 64 pixels: the coarsest level is
+//! searched exhaustively over `max_shift`, then at each finer level the offset is doubled
+//! and the offsets within two pixels of it are tried (Ward tries one; the exhaustive
+//! coarse search and the wider window make the search robust where few pixels are
+//! unclipped). Frames are aligned to their neighbour, working outward from the
+//! middle exposure, and the offsets accumulated, as Ward recommends (neighbours have
+//! the most similar bitmaps); a direct search against the middle exposure replaces the
+//! chained offset where it matches better (a chain breaks where a pair of dark frames
+//! shares little but noise). Pyramids and pair searches run in parallel (rayon).
+
+use rayon::prelude::*;
+
+use crate::frame::Frame;
+
+/// Options of [`align`].
+#[derive(Debug, Clone, Copy)]
+pub struct AlignOptions {
+    /// Largest shift between neighbouring exposures searched, pixels.
+    pub max_shift: u32,
+    /// Exclusion half-width around the median, in 8-bit grey codes.
+    pub noise: u8,
+}
+
+impl Default for AlignOptions {
+    fn default() -> Self {
+        AlignOptions {
+            max_shift: 64,
+            noise: 4,
+        }
+    }
+}
+
+/// Coarsest pyramid level's shorter side, pixels (at least).
+const COARSEST: usize = 64;
+
+/// One pyramid level of a grey image.
+struct Level {
+    w: usize,
+    h: usize,
+    grey: Vec<u8>,
+}
+
+/// A threshold bitmap and exclusion bitmap, one byte per pixel (1 or 0), for speed of
+/// the shifted XOR over rows (vectorised by the compiler).
+struct Bitmaps {
+    w: usize,
+    h: usize,
+    tb: Vec<u8>,
+    eb: Vec<u8>,
+}
+
+fn half(l: &Level) -> Level {
+    let (w, h) = ((l.w / 2).max(1), (l.h / 2).max(1));
+    let mut grey = vec![0u8; w * h];
+    grey.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let y0 = (2 * y).min(l.h - 1);
+        let y1 = (2 * y + 1).min(l.h - 1);
+        for (x, v) in row.iter_mut().enumerate() {
+            let x0 = (2 * x).min(l.w - 1);
+            let x1 = (2 * x + 1).min(l.w - 1);
+            let s = l.grey[y0 * l.w + x0] as u32
+                + l.grey[y0 * l.w + x1] as u32
+                + l.grey[y1 * l.w + x0] as u32
+                + l.grey[y1 * l.w + x1] as u32;
+            *v = ((s + 2) / 4) as u8;
+        }
+    });
+    Level { w, h, grey }
+}
+
+/// The grey value at `percentile` (0..1) of a histogram.
+fn percentile(hist: &[usize; 256], total: usize, p: f64) -> u8 {
+    let rank = ((total as f64 * p) as usize).min(total.saturating_sub(1));
+    let mut acc = 0;
+    for (i, &c) in hist.iter().enumerate() {
+        acc += c;
+        if acc > rank {
+            return i as u8;
+        }
+    }
+    255
+}
+
+fn histogram(grey: &[u8]) -> [usize; 256] {
+    let mut hist = [0usize; 256];
+    for &v in grey {
+        hist[v as usize] += 1;
+    }
+    hist
+}
+
+/// The threshold percentile for a pair: the median (Ward's choice) unless it lies in
+/// the clipped or black codes of either image, then the percentile nearest 50 % whose
+/// values are clear of both ends in both images (Ward 2003 §3 suggests this for very
+/// bright or dark exposures).
+fn pair_percentile(a: &[u8], b: &[u8], noise: u8) -> f64 {
+    let (ha, hb) = (histogram(a), histogram(b));
+    let ok = |v: u8| v as i32 > 4 * noise as i32 && (v as i32) < 255 - 4 * noise as i32;
+    for p in [
+        0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9, 0.05, 0.95, 0.02, 0.98, 0.01, 0.99,
+    ] {
+        if ok(percentile(&ha, a.len(), p)) && ok(percentile(&hb, b.len(), p)) {
+            return p;
+        }
+    }
+    0.5
+}
+
+fn bitmaps(l: &Level, noise: u8, p: f64) -> Bitmaps {
+    let median = percentile(&histogram(&l.grey), l.grey.len(), p);
+    let tb = l.grey.par_iter().map(|&v| (v > median) as u8).collect();
+    let eb = l
+        .grey
+        .par_iter()
+        .map(|&v| ((v as i32 - median as i32).abs() > noise as i32) as u8)
+        .collect();
+    Bitmaps {
+        w: l.w,
+        h: l.h,
+        tb,
+        eb,
+    }
+}
+
+/// Grey pyramid of a frame, finest first, down to [`COARSEST`] pixels on the shorter
+/// side (at most seven levels).
+fn pyramid(frame: &Frame) -> Vec<Level> {
+    let mut level = Level {
+        w: frame.width as usize,
+        h: frame.height as usize,
+        grey: frame.grey8(),
+    };
+    let mut out = Vec::new();
+    for _ in 0..7 {
+        let next = (level.w.min(level.h) >= 2 * COARSEST).then(|| half(&level));
+        out.push(level);
+        match next {
+            Some(n) => level = n,
+            None => break,
+        }
+    }
+    out
+}
+
+/// Shift of `b` relative to `a` (see [`shift_between`]) from grey pyramids.
+fn pair_shift(a: &[Level], b: &[Level], opts: &AlignOptions) -> (i32, i32) {
+    let p = pair_percentile(&a[0].grey, &b[0].grey, opts.noise);
+    let ba: Vec<Bitmaps> = a.iter().map(|l| bitmaps(l, opts.noise, p)).collect();
+    let bb: Vec<Bitmaps> = b.iter().map(|l| bitmaps(l, opts.noise, p)).collect();
+    shift_between(&ba, &bb, opts.max_shift)
+}
+
+/// Differing and comparable (non-excluded in both) bits with `b` shifted by (dx, dy):
+/// compares `a(x, y)` with `b(x − dx, y − dy)` over the overlap.
+fn difference(a: &Bitmaps, b: &Bitmaps, dx: i64, dy: i64) -> (u64, u64) {
+    let (w, h) = (a.w as i64, a.h as i64);
+    let x0 = dx.max(0);
+    let x1 = (w + dx.min(0)).min(w);
+    let y0 = dy.max(0);
+    let y1 = (h + dy.min(0)).min(h);
+    if x1 <= x0 || y1 <= y0 {
+        return (0, 0);
+    }
+    (y0..y1)
+        .into_par_iter()
+        .map(|y| {
+            let ra = (y * w) as usize;
+            let rb = ((y - dy) * w) as usize;
+            let ta = &a.tb[ra + x0 as usize..ra + x1 as usize];
+            let ea = &a.eb[ra + x0 as usize..ra + x1 as usize];
+            let tb = &b.tb[rb + (x0 - dx) as usize..rb + (x1 - dx) as usize];
+            let eb = &b.eb[rb + (x0 - dx) as usize..rb + (x1 - dx) as usize];
+            let (mut n, mut v) = (0u32, 0u32);
+            for i in 0..ta.len() {
+                let e = ea[i] & eb[i];
+                n += ((ta[i] ^ tb[i]) & e) as u32;
+                v += e as u32;
+            }
+            (n as u64, v as u64)
+        })
+        .reduce(|| (0, 0), |p, q| (p.0 + q.0, p.1 + q.1))
+}
+
+/// Search radius at each finer level around the doubled coarser offset (Ward uses 1; 2
+/// lets a finer level undo a one-pixel mistake of the coarser one, where little of the
+/// frame is unclipped, at 25 instead of 9 tries per level).
+const SEARCH: i64 = 2;
+
+/// The shift (dx, dy) of `b` relative to `a`: `b` shows `a`'s pixel (x, y) at
+/// (x − dx, y − dy).
+fn shift_between(a: &[Bitmaps], b: &[Bitmaps], max_shift: u32) -> (i32, i32) {
+    let (mut dx, mut dy) = (0i64, 0i64);
+    let levels = a.len().min(b.len());
+    for l in (0..levels).rev() {
+        dx *= 2;
+        dy *= 2;
+        // The coarsest level is searched exhaustively over the whole range.
+        let r = if l + 1 == levels {
+            (max_shift as i64 >> l) + 1
+        } else {
+            SEARCH
+        };
+        let mut best = (u64::MAX, 0i64, 0i64);
+        for j in -r..=r {
+            for i in -r..=r {
+                let (cx, cy) = (dx + i, dy + j);
+                let (d, valid) = difference(&a[l], &b[l], cx, cy);
+                // The share of comparable bits that differ, so shifts that push the
+                // informative parts out of the overlap are not favoured.
+                if valid < 16 {
+                    continue;
+                }
+                let score = d.saturating_mul(1 << 24) / valid;
+                if score < best.0
+                    || (score == best.0 && cx.abs() + cy.abs() < best.1.abs() + best.2.abs())
+                {
+                    best = (score, cx, cy);
+                }
+            }
+        }
+        dx = best.1;
+        dy = best.2;
+    }
+    (dx as i32, dy as i32)
+}
+
+/// Score (share of differing comparable bits, finest level) of `b` at shift (dx, dy)
+/// relative to `a`.
+fn pair_score(a: &[Level], b: &[Level], opts: &AlignOptions, d: (i32, i32)) -> f64 {
+    let p = pair_percentile(&a[0].grey, &b[0].grey, opts.noise);
+    let (ba, bb) = (bitmaps(&a[0], opts.noise, p), bitmaps(&b[0], opts.noise, p));
+    let (n, valid) = difference(&ba, &bb, d.0 as i64, d.1 as i64);
+    if valid < 16 {
+        f64::INFINITY
+    } else {
+        n as f64 / valid as f64
+    }
+}
+
+/// Translation of every frame relative to the middle one (frames sorted by exposure):
+/// frame `q` shows reference pixel (x, y) at (x − dx, y − dy).
+///
+/// Each frame has two candidates: its neighbour's shift plus the pair shift (Ward's
+/// chaining) and its shift found directly against the middle frame; the one whose
+/// bitmaps agree better with the neighbour's and the middle frame's at the finest level
+/// (sum of the two disagreement shares) is kept.
+pub fn align(frames: &[Frame], opts: &AlignOptions) -> Vec<(i32, i32)> {
+    let pyramids: Vec<Vec<Level>> = frames.par_iter().map(pyramid).collect();
+    let n = frames.len();
+    let reference = n / 2;
+    let neighbour = |q: usize| if q < reference { q + 1 } else { q - 1 };
+    // (pair shift to the neighbour, direct shift to the reference)
+    let found: Vec<((i32, i32), (i32, i32))> = (0..n)
+        .into_par_iter()
+        .map(|q| {
+            if q == reference {
+                ((0, 0), (0, 0))
+            } else {
+                let k = neighbour(q);
+                let pair = pair_shift(&pyramids[k], &pyramids[q], opts);
+                let direct = if k == reference {
+                    pair
+                } else {
+                    pair_shift(&pyramids[reference], &pyramids[q], opts)
+                };
+                (pair, direct)
+            }
+        })
+        .collect();
+    let mut shifts = vec![(0, 0); n];
+    let order: Vec<usize> = (0..reference).rev().chain(reference + 1..n).collect();
+    for q in order {
+        let k = neighbour(q);
+        let (pair, direct) = found[q];
+        let chained = (shifts[k].0 + pair.0, shifts[k].1 + pair.1);
+        shifts[q] = if chained == direct {
+            chained
+        } else {
+            let rel = |s: (i32, i32)| (s.0 - shifts[k].0, s.1 - shifts[k].1);
+            let score = |s: (i32, i32)| {
+                pair_score(&pyramids[k], &pyramids[q], opts, rel(s))
+                    + pair_score(&pyramids[reference], &pyramids[q], opts, s)
+            };
+            let (sc, sd) = (score(chained), score(direct));
+            if sd < sc {
+                direct
+            } else {
+                chained
+            }
+        };
+    }
+    shifts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A textured frame seen through a window offset by (ox, oy), with brightness `k`.
+    fn textured(ox: i64, oy: i64, k: f64) -> Frame {
+        let (w, h) = (160u32, 120u32);
+        let mut codes = Vec::with_capacity((w * h * 3) as usize);
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let (u, v) = ((x - ox) as f64, (y - oy) as f64);
+                let cell = ((u.div_euclid(5.0) as i64 * 7919) ^ (v.div_euclid(5.0) as i64 * 104729))
+                    as u64;
+                let hash =
+                    (cell.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40) as f64 / (1u64 << 24) as f64;
+                let s = 0.25 + 0.35 * hash + 0.15 * ((u + v) * 0.031).sin();
+                let c = ((s * k).clamp(0.0, 1.0) * 255.0).round() as u16;
+                codes.extend([c, c, c]);
+            }
+        }
+        Frame::from_codes("t", w, h, 256, codes, k).unwrap()
+    }
+
+    #[test]
+    fn finds_translations_between_exposures() {
+        let frames = vec![
+            textured(7, -3, 0.5),
+            textured(0, 0, 1.0),
+            textured(-12, 9, 1.6),
+        ];
+        let s = align(&frames, &AlignOptions::default());
+        // Frame content at reference (x, y) appears at (x + ox, y + oy): dx = -ox.
+        assert_eq!(s, vec![(-7, 3), (0, 0), (12, -9)]);
+    }
+}

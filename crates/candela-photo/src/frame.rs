@@ -1,0 +1,262 @@
+//! One bracketed exposure as the camera wrote it: integer codes (not linearised), so the
+//! response can be recovered rather than assumed.
+//!
+//! PNG and JPEG are decoded by [`candela_image::ldr`], which linearises through the
+//! file's transfer function with a lookup table; the codes are recovered exactly by
+//! searching that same table. 8- and 16-bit integer TIFF is read by
+//! [`candela_image::tiff`], whose samples are the codes over their maximum. Grey files
+//! are repeated into R, G, B; alpha is dropped.
+
+use std::path::{Path, PathBuf};
+
+use candela_color::Transfer;
+use candela_image::io::Format;
+use candela_image::tiff::TiffEncoding;
+use candela_image::{Channels, Colorimetry, Image, ImageError};
+use rayon::prelude::*;
+
+use crate::error::{PhotoError, Result};
+use crate::exposure::ExifExposure;
+
+/// A decoded LDR exposure: RGB codes, interleaved, top row first.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Number of code values (256 for 8-bit files, 65536 for 16-bit).
+    pub levels: u32,
+    /// R, G, B codes per pixel.
+    pub codes: Vec<u16>,
+    /// Primaries and white of the file (sRGB unless the file said otherwise).
+    pub colorimetry: Colorimetry,
+    /// Exposure data from the file's Exif block, when it has one.
+    pub exif: Option<ExifExposure>,
+    /// Relative exposure (seconds × ISO/100 / N², or seconds), set by
+    /// [`crate::exposure`].
+    pub exposure: f64,
+}
+
+impl Frame {
+    /// A frame from codes in memory (tests, the simulated camera).
+    pub fn from_codes(
+        path: impl Into<PathBuf>,
+        width: u32,
+        height: u32,
+        levels: u32,
+        codes: Vec<u16>,
+        exposure: f64,
+    ) -> Result<Frame> {
+        let path = path.into();
+        if codes.len() != width as usize * height as usize * 3 || width == 0 || height == 0 {
+            return Err(PhotoError::input(
+                path,
+                format!("{} codes for a {width} x {height} RGB frame", codes.len()),
+            ));
+        }
+        if !(2..=65536).contains(&levels) {
+            return Err(PhotoError::input(path, format!("{levels} code levels")));
+        }
+        Ok(Frame {
+            path,
+            width,
+            height,
+            levels,
+            codes,
+            colorimetry: Colorimetry::srgb(),
+            exif: None,
+            exposure,
+        })
+    }
+
+    /// Read an exposure from a file (PNG, JPEG, 8/16-bit TIFF).
+    pub fn load(path: &Path) -> Result<Frame> {
+        let bytes = std::fs::read(path).map_err(|e| ImageError::io(&e).in_file(path))?;
+        Frame::decode(path, &bytes)
+    }
+
+    /// Decode an exposure from file contents; `path` is for messages and the frame.
+    pub fn decode(path: &Path, bytes: &[u8]) -> Result<Frame> {
+        let format = Format::detect(bytes);
+        let (image, levels, table) = match format {
+            Some(Format::Png) | Some(Format::Jpeg) => {
+                let (image, info) =
+                    candela_image::ldr::decode(bytes).map_err(|e| e.in_file(path))?;
+                let levels = if info.bit_depth > 8 { 65536 } else { 256 };
+                (image, levels, Some(info.transfer))
+            }
+            Some(Format::Tiff) => {
+                let (image, info) =
+                    candela_image::tiff::decode(bytes).map_err(|e| e.in_file(path))?;
+                let levels = match info.encoding {
+                    TiffEncoding::Uint8 => 256,
+                    TiffEncoding::Uint16 => 65536,
+                    other => {
+                        return Err(PhotoError::input(
+                            path,
+                            format!(
+                                "a {other:?} TIFF is already high dynamic range; bracket merging needs 8- or 16-bit exposures"
+                            ),
+                        ))
+                    }
+                };
+                (image, levels, None)
+            }
+            Some(other) => {
+                return Err(PhotoError::input(
+                    path,
+                    format!(
+                        "a {} file is already high dynamic range; bracket merging needs 8- or 16-bit PNG, JPEG or TIFF exposures",
+                        other.name()
+                    ),
+                ))
+            }
+            None => {
+                // Let the image crate produce its typed "unknown format" error.
+                return Err(candela_image::io::decode(bytes)
+                    .err()
+                    .unwrap_or_else(|| {
+                        ImageError::new(
+                            candela_image::ErrorKind::BadMagic,
+                            "not an image",
+                            candela_image::Position::Byte(0),
+                        )
+                    })
+                    .in_file(path)
+                    .into());
+            }
+        };
+        let codes = codes_of(&image, levels, table);
+        let exif = crate::exposure::read_exif(bytes);
+        Ok(Frame {
+            path: path.to_path_buf(),
+            width: image.width(),
+            height: image.height(),
+            levels,
+            codes,
+            colorimetry: image.colorimetry,
+            exif,
+            exposure: 0.0,
+        })
+    }
+
+    /// Number of pixels.
+    pub fn pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Largest code.
+    pub fn max_code(&self) -> u16 {
+        (self.levels - 1) as u16
+    }
+
+    /// Mean code over all channels, normalised to 0..1 (for ordering by brightness).
+    pub fn mean_level(&self) -> f64 {
+        let sum: u64 = self
+            .codes
+            .par_chunks(1 << 16)
+            .map(|c| c.iter().map(|&v| v as u64).sum::<u64>())
+            .sum();
+        sum as f64 / self.codes.len().max(1) as f64 / self.max_code() as f64
+    }
+
+    /// 8-bit grey per pixel, (54 R + 183 G + 19 B) / 256 as Ward's alignment uses.
+    pub fn grey8(&self) -> Vec<u8> {
+        let shift = if self.levels > 256 { 8 } else { 0 };
+        self.codes
+            .par_chunks_exact(3)
+            .map(|p| {
+                let r = (p[0] >> shift) as u32;
+                let g = (p[1] >> shift) as u32;
+                let b = (p[2] >> shift) as u32;
+                ((54 * r + 183 * g + 19 * b) >> 8) as u8
+            })
+            .collect()
+    }
+}
+
+/// Recover integer codes from linearised values: for LDR files by searching the decoder's
+/// own table (exact), for integer TIFF by scaling.
+fn codes_of(image: &Image, levels: u32, transfer: Option<Transfer>) -> Vec<u16> {
+    let max = (levels - 1) as f64;
+    let table: Option<Vec<f32>> = transfer.map(|t| {
+        (0..levels)
+            .map(|v| t.decode(v as f64 / max) as f32)
+            .collect()
+    });
+    let to_code = |v: f32| -> u16 {
+        match &table {
+            Some(t) => {
+                let i = t.partition_point(|&e| e < v);
+                if i == 0 {
+                    0
+                } else if i >= t.len() {
+                    (t.len() - 1) as u16
+                } else if (t[i] - v).abs() <= (v - t[i - 1]).abs() {
+                    i as u16
+                } else {
+                    (i - 1) as u16
+                }
+            }
+            None => (v as f64 * max).round().clamp(0.0, max) as u16,
+        }
+    };
+    let c = image.channels().count();
+    let grey = image.channels() == Channels::Y;
+    image
+        .data()
+        .par_chunks_exact(c)
+        .flat_map_iter(|p| {
+            let rgb = if grey { [p[0]; 3] } else { [p[0], p[1], p[2]] };
+            rgb.map(to_code)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candela_image::io::WriteSpec;
+
+    #[test]
+    fn png_codes_come_back_exactly() {
+        let dir = std::env::temp_dir().join(format!("candela-photo-frame-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // Linear values whose sRGB codes are 0..255 in every channel.
+        let data: Vec<f32> = (0..256u32)
+            .flat_map(|v| {
+                let l = Transfer::Srgb.decode(v as f64 / 255.0) as f32;
+                [l, l, l]
+            })
+            .collect();
+        let mut img = Image::from_data(16, 16, Channels::Rgb, data).unwrap();
+        img.colorimetry = Colorimetry::srgb();
+        let path = dir.join("ramp.png");
+        candela_image::io::write(
+            &path,
+            &img,
+            &WriteSpec::for_path(&path, None, None).unwrap(),
+        )
+        .unwrap();
+        let f = Frame::load(&path).unwrap();
+        assert_eq!(f.levels, 256);
+        for (i, p) in f.codes.chunks_exact(3).enumerate() {
+            assert_eq!(p, &[i as u16; 3]);
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn hdr_files_and_garbage_are_refused() {
+        let img = Image::new(4, 4, Channels::Rgb).unwrap();
+        let bytes = candela_image::io::encode(&img, &WriteSpec::default()).unwrap();
+        let e = Frame::decode(Path::new("x.hdr"), &bytes).unwrap_err();
+        assert!(e.to_string().contains("high dynamic range"), "{e}");
+        let e = Frame::decode(Path::new("x.jpg"), &[0xff, 0xd8, 0xff, 0, 1, 2]).unwrap_err();
+        assert!(e.to_string().contains("x.jpg"), "{e}");
+        assert!(Frame::decode(Path::new("y"), b"hello").is_err());
+    }
+}

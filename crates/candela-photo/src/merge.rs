@@ -1,0 +1,221 @@
+//! Recombination of aligned exposures into one scene-referred linear image.
+//!
+//! Each code is linearised through the response, `s = f(M)`, and the irradiance is the
+//! maximum-likelihood average of the exposures (Robertson et al. 2003; the certainty
+//! weighting of Mitsunaga and Nayar 1999):
+//!
+//! ```text
+//! X = Σ_q w_q t_q s_q / Σ_q w_q t_q²,    w_q = h(M_q) / σ²(M_q)
+//! σ²(M) = a f(M) + b + (f'(M) Δ)² / 12
+//! ```
+//!
+//! where `t_q` is the frame's relative exposure, `σ²` the variance of the linearised
+//! signal (photon noise `a f`, read noise `b`, and quantisation through the slope of
+//! the response, `Δ` one code step), and `h` a taper to zero over the top 8 % of codes
+//! and at black, so clipped codes (and codes 0) never enter. A pixel whose channel is
+//! clipped in every exposure gets the shortest exposure's clipping level (a lower
+//! bound); one black in every exposure gets the longest exposure's value. Pixels that an
+//! alignment offset moves outside a frame take no value from that frame.
+
+use candela_image::{Channels, Image};
+use rayon::prelude::*;
+
+use crate::error::{PhotoError, Result};
+use crate::frame::Frame;
+use crate::response::Response;
+
+/// Photon-noise coefficient `a` of the merge weights (variance per unit of normalised
+/// signal; a full well of 4000 electrons).
+pub const PHOTON_NOISE: f64 = 1.0 / 4000.0;
+
+/// Read-noise variance `b` of the merge weights (half an 8-bit code at black).
+pub const READ_NOISE: f64 = (0.5 / 255.0) * (0.5 / 255.0);
+
+/// Per-code tables of one camera: linear value and weight per channel.
+#[derive(Debug, Clone)]
+pub struct Tables {
+    /// `f(M)` per code, per channel.
+    pub lin: [Vec<f32>; 3],
+    /// `h(M) / σ²(M)` per code, per channel (0 for clipped and black codes).
+    pub weight: [Vec<f32>; 3],
+    /// Number of codes.
+    pub levels: u32,
+}
+
+impl Tables {
+    /// Tables for `levels` codes through `response`.
+    pub fn new(response: &Response, levels: u32) -> Tables {
+        let lin = response.lut(levels);
+        let max = (levels - 1) as f64;
+        let step = 1.0 / max;
+        let weight = lin.clone().map(|l| {
+            (0..levels as usize)
+                .map(|i| {
+                    let m = i as f64 / max;
+                    if i == 0 || m >= 0.985 {
+                        return 0.0;
+                    }
+                    let (a, b) = (i.saturating_sub(1), (i + 1).min(levels as usize - 1));
+                    let slope = (l[b] - l[a]) as f64 / ((b - a) as f64 * step);
+                    let var = PHOTON_NOISE * l[i].max(0.0) as f64
+                        + READ_NOISE
+                        + (slope * step).powi(2) / 12.0;
+                    let taper = ((0.985 - m) / 0.08).min(1.0) * (m * max).min(1.0);
+                    (taper / var) as f32
+                })
+                .collect()
+        });
+        Tables {
+            lin,
+            weight,
+            levels,
+        }
+    }
+}
+
+/// The frames' geometry for per-pixel lookups.
+pub(crate) struct View<'a> {
+    pub shifts: &'a [(i32, i32)],
+    pub w: i64,
+    pub h: i64,
+}
+
+impl View<'_> {
+    /// Index of reference pixel (x, y) in frame q's codes, if inside it.
+    #[inline]
+    pub fn index(&self, q: usize, x: i64, y: i64) -> Option<usize> {
+        let (sx, sy) = (x - self.shifts[q].0 as i64, y - self.shifts[q].1 as i64);
+        (sx >= 0 && sy >= 0 && sx < self.w && sy < self.h)
+            .then(|| ((sy * self.w + sx) * 3) as usize)
+    }
+}
+
+/// Merge aligned frames (sorted darkest first) with `response`; `exposures` are the
+/// relative exposures to use (the frames' own, or a calibration's refined ones).
+/// The result is linear RGB in the frames' colorimetry, relative units (value 1 is the
+/// irradiance that clips in an exposure of 1), photometric scale left at the default.
+pub fn merge(
+    frames: &[Frame],
+    shifts: &[(i32, i32)],
+    response: &Response,
+    exposures: &[f64],
+) -> Result<Image> {
+    if frames.is_empty() || shifts.len() != frames.len() || exposures.len() != frames.len() {
+        return Err(PhotoError::Set("no frames to merge".into()));
+    }
+    let levels = frames[0].levels;
+    if frames.iter().any(|f| f.levels != levels) {
+        return Err(PhotoError::Set(
+            "exposures mix 8-bit and 16-bit files; convert them to one depth".into(),
+        ));
+    }
+    let tables = Tables::new(response, levels);
+    let (w, h) = (frames[0].width as i64, frames[0].height as i64);
+    let view = View { shifts, w, h };
+    let max = (levels - 1) as u16;
+    let mut out = vec![0f32; (w * h * 3) as usize];
+    let valid: u64 = out
+        .par_chunks_mut((w * 3) as usize)
+        .enumerate()
+        .map(|(y, row)| {
+            let mut valid = 0u64;
+            for x in 0..w {
+                for c in 0..3 {
+                    let (mut num, mut den) = (0f64, 0f64);
+                    let (mut shortest_clipped, mut longest) = (None, None);
+                    for q in 0..frames.len() {
+                        let Some(i) = view.index(q, x, y as i64) else {
+                            continue;
+                        };
+                        let code = frames[q].codes[i + c] as usize;
+                        let t = exposures[q];
+                        let wt = tables.weight[c][code] as f64;
+                        if wt > 0.0 {
+                            num += wt * t * tables.lin[c][code] as f64;
+                            den += wt * t * t;
+                        } else if code as u16 >= max / 2 {
+                            if shortest_clipped.is_none() {
+                                shortest_clipped = Some(q);
+                            }
+                        } else {
+                            longest = Some((q, code));
+                        }
+                    }
+                    let v = if den > 0.0 {
+                        valid += 1;
+                        num / den
+                    } else if let Some(q) = shortest_clipped {
+                        tables.lin[c][max as usize] as f64 / exposures[q]
+                    } else if let Some((q, code)) = longest {
+                        tables.lin[c][code] as f64 / exposures[q]
+                    } else {
+                        0.0
+                    };
+                    row[(x * 3) as usize + c] = v as f32;
+                }
+            }
+            valid
+        })
+        .sum();
+    if valid == 0 {
+        return Err(PhotoError::Set(
+            "every pixel is clipped or black in every exposure: nothing to merge (add shorter or longer exposures)"
+                .into(),
+        ));
+    }
+    let mut img = Image::from_data(w as u32, h as u32, Channels::Rgb, out)?;
+    img.colorimetry = frames[0].colorimetry;
+    Ok(img)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::response::{Curve, Method};
+
+    #[test]
+    fn linear_camera_merges_exactly_and_clipping_is_excluded() {
+        // Linear response; a pixel at irradiance 0.3 and one at 3.0 seen at t = 1 and 0.1.
+        let r = Response::uniform(Curve::Polynomial(vec![0.0, 1.0]), Method::Given);
+        let code = |x: f64| ((x.min(1.0)) * 255.0).round() as u16;
+        let f0 = Frame::from_codes(
+            "a",
+            2,
+            1,
+            256,
+            vec![code(0.03); 3]
+                .into_iter()
+                .chain(vec![code(0.3); 3])
+                .collect(),
+            0.1,
+        )
+        .unwrap();
+        let f1 = Frame::from_codes(
+            "b",
+            2,
+            1,
+            256,
+            vec![code(0.3); 3]
+                .into_iter()
+                .chain(vec![code(3.0); 3])
+                .collect(),
+            1.0,
+        )
+        .unwrap();
+        let img = merge(
+            &[f0.clone(), f1.clone()],
+            &[(0, 0), (0, 0)],
+            &r,
+            &[0.1, 1.0],
+        )
+        .unwrap();
+        let d = img.data();
+        assert!((d[0] - 0.3).abs() < 0.01, "{}", d[0]);
+        // The clipped long exposure is left out: 3.0 from the short one alone.
+        assert!((d[3] - 3.0).abs() < 0.02, "{}", d[3]);
+        // Everything clipped: refused.
+        let c = Frame::from_codes("c", 2, 1, 256, vec![255; 6], 0.1).unwrap();
+        let c2 = Frame::from_codes("d", 2, 1, 256, vec![255; 6], 1.0).unwrap();
+        assert!(merge(&[c, c2], &[(0, 0), (0, 0)], &r, &[0.1, 1.0]).is_err());
+    }
+}
