@@ -7,6 +7,7 @@ mod chart;
 mod color;
 mod demo;
 mod image_cmds;
+mod photo_cmds;
 
 use clap::{Parser, Subcommand};
 
@@ -31,6 +32,10 @@ enum Command {
     Convert(image_cmds::ConvertArgs),
     /// Compare two images; exit status 1 when --max-rel is exceeded.
     Compare(image_cmds::CompareArgs),
+    /// Merge bracketed LDR exposures into one HDR image (align, response, deghost, deflare).
+    Merge(photo_cmds::MergeArgs),
+    /// Recover a camera response curve from bracketed exposures and save it as .rsp.
+    Response(photo_cmds::ResponseArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -56,6 +61,8 @@ fn main() {
             Ok(false) => std::process::exit(1),
             Err(e) => Err(e),
         },
+        Command::Merge(args) => photo_cmds::merge(args),
+        Command::Response(args) => photo_cmds::response(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

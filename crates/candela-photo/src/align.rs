@@ -203,8 +203,11 @@ fn shift_between(a: &[Bitmaps], b: &[Bitmaps], max_shift: u32) -> (i32, i32) {
         dx *= 2;
         dy *= 2;
         // The coarsest level is searched exhaustively over the whole range.
+        // (At most a quarter of the shorter side: larger shifts leave too little overlap
+        // to compare.)
+        let quarter = (a[l].w.min(a[l].h) / 4) as i64;
         let r = if l + 1 == levels {
-            (max_shift as i64 >> l) + 1
+            ((max_shift as i64 >> l) + 1).min(quarter.max(1))
         } else {
             SEARCH
         };
@@ -212,6 +215,9 @@ fn shift_between(a: &[Bitmaps], b: &[Bitmaps], max_shift: u32) -> (i32, i32) {
         for j in -r..=r {
             for i in -r..=r {
                 let (cx, cy) = (dx + i, dy + j);
+                if cx.abs() > quarter.max(1) << 1 || cy.abs() > quarter.max(1) << 1 {
+                    continue;
+                }
                 let (d, valid) = difference(&a[l], &b[l], cx, cy);
                 // The share of comparable bits that differ, so shifts that push the
                 // informative parts out of the overlap are not favoured.

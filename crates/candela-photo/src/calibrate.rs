@@ -4,6 +4,9 @@
 //!
 //! * From a measurement: a luminance meter read `LUM` cd/m² at pixel (X, Y) (or the mean
 //!   over a rectangle); the scale is `LUM · exposure / Ȳ` ([`calibrate_to`]).
+//!
+//! Either way the values are then rescaled to the Radiance convention (radiance in
+//! W/sr/m², 179 cd/m² per unit Y), which every output format carries.
 //! * From the camera's exposure settings: when the frames' relative exposures are
 //!   `t · (ISO/100) / N²` (all three from Exif), a merged value of 1 is the luminance that
 //!   just clips at t = 1 s, N = 1, ISO 100. By the saturation-based speed of ISO 12232
@@ -12,6 +15,7 @@
 //!   constant ([`calibrate_from_exposure`]). Cameras differ; measure once with
 //!   [`calibrate_to`] and reuse the constant.
 
+use candela_image::image::RADIANCE_SCALE;
 use candela_image::Image;
 
 use crate::error::{PhotoError, Result};
@@ -92,8 +96,25 @@ pub fn calibrate_to(img: &mut Image, m: &Measurement) -> Result<f64> {
             m.x, m.y
         )));
     }
-    img.photometric_scale = m.luminance * img.exposure / mean;
-    Ok(img.photometric_scale)
+    let scale = m.luminance * img.exposure / mean;
+    to_radiance_units(img, scale);
+    Ok(scale)
+}
+
+/// Make `scale` (cd/m² per unit Y) the image's calibration in the Radiance convention:
+/// the values are multiplied by `scale / 179` and the photometric scale set to 179, so
+/// they are radiance in W/sr/m² and every format (Radiance RGBE has no scale field)
+/// carries the calibration.
+fn to_radiance_units(img: &mut Image, scale: f64) {
+    let k = (scale / RADIANCE_SCALE) as f32;
+    let c = img.channels().count();
+    let colour = if c == 4 { 3 } else { c };
+    for p in img.data_mut().chunks_exact_mut(c) {
+        for v in &mut p[..colour] {
+            *v *= k;
+        }
+    }
+    img.photometric_scale = RADIANCE_SCALE;
 }
 
 /// Set the scale from the camera constant `k` (cd/m² per unit; see the module notes),
@@ -104,8 +125,9 @@ pub fn calibrate_from_exposure(img: &mut Image, k: f64) -> Result<f64> {
             "camera constant {k} is not positive"
         )));
     }
-    img.photometric_scale = k * img.exposure;
-    Ok(img.photometric_scale)
+    let scale = k * img.exposure;
+    to_radiance_units(img, scale);
+    Ok(scale)
 }
 
 #[cfg(test)]
@@ -121,7 +143,7 @@ mod tests {
         let m = Measurement::parse("1,0,400").unwrap();
         calibrate_to(&mut img, &m).unwrap();
         let y = img.luminance_values().unwrap()[1];
-        assert!((y * img.cd_per_unit() - 400.0).abs() < 1e-6);
+        assert!((y * img.cd_per_unit() / 400.0 - 1.0).abs() < 1e-5);
         assert!(Measurement::parse("1,0").is_err());
         assert!(Measurement::parse("1,0,-3").is_err());
         assert!(calibrate_to(&mut img, &Measurement::parse("5,0,1").unwrap()).is_err());

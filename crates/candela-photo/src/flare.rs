@@ -38,7 +38,7 @@ impl Default for FlareOptions {
         FlareOptions {
             source_factor: 20.0,
             percentile: 0.002,
-            floor: 0.05,
+            floor: 0.25,
             cell: 0,
             exponents: &[2.0],
         }

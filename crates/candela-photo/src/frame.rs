@@ -178,6 +178,12 @@ impl Frame {
     }
 }
 
+/// Read several exposures in parallel; the first failure (in argument order) is
+/// returned.
+pub fn load_all(paths: &[PathBuf]) -> Result<Vec<Frame>> {
+    paths.par_iter().map(|p| Frame::load(p)).collect()
+}
+
 /// Recover integer codes from linearised values: for LDR files by searching the decoder's
 /// own table (exact), for integer TIFF by scaling.
 fn codes_of(image: &Image, levels: u32, transfer: Option<Transfer>) -> Vec<u16> {

@@ -6,7 +6,8 @@
 //!
 //! Per pixel, every unclipped exposure gives an irradiance estimate `X_q = f(M_q)/t_q`;
 //! the weighted standard deviation of `ln X_q` (merge weights) above `threshold` marks
-//! the pixel. The marks are grown by `grow` pixels, split into 4-connected regions, and
+//! the pixel. Specks smaller than `min_pixels` are dropped (noise, JPEG ringing), the
+//! remaining marks grown by `grow` pixels, split into 4-connected regions, and
 //! each region is taken from the single frame with the most unclipped pixels in it (the
 //! longest such exposure on ties), so a moving object appears once, sharp.
 
@@ -25,6 +26,9 @@ pub struct GhostOptions {
     pub threshold: f64,
     /// Dilation of the marks, pixels.
     pub grow: usize,
+    /// Marked regions smaller than this (before dilation) are noise or compression
+    /// artefacts and are left alone.
+    pub min_pixels: usize,
 }
 
 impl Default for GhostOptions {
@@ -32,6 +36,7 @@ impl Default for GhostOptions {
         GhostOptions {
             threshold: 0.2,
             grow: 3,
+            min_pixels: 20,
         }
     }
 }
@@ -91,6 +96,16 @@ pub fn deghost(
                 row[x as usize] = (worst > opts.threshold) as u8;
             }
         });
+    let (raw, n_raw) = label(&mask, w as usize, h as usize);
+    let mut sizes = vec![0usize; n_raw + 1];
+    for &l in &raw {
+        sizes[l as usize] += 1;
+    }
+    for (m, &l) in mask.iter_mut().zip(&raw) {
+        if l != 0 && sizes[l as usize] < opts.min_pixels {
+            *m = 0;
+        }
+    }
     let mask = dilate(&mask, w as usize, h as usize, opts.grow);
     let (labels, count) = label(&mask, w as usize, h as usize);
     if count == 0 {

@@ -1,0 +1,328 @@
+//! End-to-end runs of `candela merge` and `candela response` on simulated brackets
+//! written as PNG and JPEG files, and on bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use candela_color::Transfer;
+use candela_image::io::{self, WriteSpec};
+use candela_image::{Channels, Colorimetry, Image};
+use candela_photo::simulate::{log_rms, simulate, Camera, CameraCurve, SimOptions, SimSet};
+
+fn candela(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_candela"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("candela-photo-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// Write 8-bit codes as an sRGB-tagged file whose stored codes are exactly `codes`.
+fn write_codes(path: &Path, w: u32, h: u32, codes: &[u16]) {
+    let lut: Vec<f32> = (0..256)
+        .map(|v| Transfer::Srgb.decode(v as f64 / 255.0) as f32)
+        .collect();
+    let data = codes.iter().map(|&c| lut[c as usize]).collect();
+    let mut img = Image::from_data(w, h, Channels::Rgb, data).unwrap();
+    img.colorimetry = Colorimetry::srgb();
+    let mut spec = WriteSpec::for_path(path, None, None).unwrap();
+    spec.quality = Some(95);
+    io::write(path, &img, &spec).unwrap();
+}
+
+/// A simulated bracket on disk with a list file; returns (set, list path, image paths).
+fn bracket(dir: &Path, ext: &str, shift: i32) -> (SimSet, PathBuf, Vec<PathBuf>) {
+    let mut o = SimOptions::standard(192, 144, Camera::uniform(CameraCurve::Srgb), 11);
+    o.times = vec![1.0 / 4000.0, 1.0 / 500.0, 1.0 / 60.0, 1.0 / 8.0, 1.0, 4.0];
+    o.max_shift = shift;
+    let set = simulate(&o);
+    let mut list = String::new();
+    let mut paths = Vec::new();
+    for (i, f) in set.frames.iter().enumerate() {
+        let name = format!("exp{i}.{ext}");
+        let path = dir.join(&name);
+        write_codes(&path, f.width, f.height, &f.codes);
+        list.push_str(&format!("{name} {}\n", o.times[i]));
+        paths.push(path);
+    }
+    let lp = dir.join("list.txt");
+    std::fs::write(&lp, list).unwrap();
+    (set, lp, paths)
+}
+
+fn only_files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn merge_png_bracket_matches_truth_and_reuses_the_response() {
+    let d = scratch("png");
+    let (set, list, _) = bracket(&d, "png", 12);
+    let out = d.join("m.hdr");
+    let rsp = d.join("cam.rsp");
+    let o = candela(&[
+        "merge",
+        "--list",
+        p(&list),
+        "-o",
+        p(&out),
+        "--save-response",
+        p(&rsp),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = io::read(&out).unwrap().image;
+    let w = img.width() as usize;
+    let inner = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        x >= 12 && y >= 12 && x < w - 12 && y < img.height() as usize - 12
+    };
+    let rms = log_rms(img.data(), &set.truth, inner);
+    println!("PNG bracket via CLI: log-lum RMS {rms:.4}");
+    assert!(rms < 0.08, "log RMS {rms}");
+    assert!(img.header.iter().any(|h| h.contains("EXPOSURE_INPUT=")));
+    // The saved response reproduces the merge.
+    let out2 = d.join("m2.exr");
+    let o = candela(&[
+        "merge",
+        "--list",
+        p(&list),
+        "-o",
+        p(&out2),
+        "--response",
+        p(&rsp),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let again = io::read(&out2).unwrap().image;
+    let rms2 = log_rms(again.data(), &set.truth, inner);
+    assert!((rms2 - rms).abs() < 0.02, "{rms} vs {rms2}");
+}
+
+#[test]
+fn merge_jpeg_with_calibration_deghost_and_deflare() {
+    let d = scratch("jpeg");
+    let (set, list, _) = bracket(&d, "jpg", 0);
+    let out = d.join("m.hdr");
+    let o = candela(&[
+        "merge",
+        "--list",
+        p(&list),
+        "-o",
+        p(&out),
+        "--calibrate",
+        "100,100,250",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = io::read(&out).unwrap().image;
+    let rms = log_rms(img.data(), &set.truth, |_| true);
+    println!("JPEG bracket via CLI: log-lum RMS {rms:.4}");
+    assert!(rms < 0.1, "log RMS {rms}");
+    // The calibrated pixel reads 250 cd/m² (Radiance convention, 179 per unit Y).
+    let y = img.luminance_values().unwrap()[100 * img.width() as usize + 100];
+    assert!(
+        (y * img.cd_per_unit() / 250.0 - 1.0).abs() < 1e-3,
+        "{}",
+        y * img.cd_per_unit()
+    );
+    let info = candela(&["info", p(&out)]);
+    assert!(info.status.success());
+
+    // A static scene without glare: ghost and flare removal must do little harm away
+    // from the black cavity (where JPEG noise makes any subtraction large in log terms).
+    let out2 = d.join("m2.exr");
+    let o = candela(&[
+        "merge",
+        "--list",
+        p(&list),
+        "-o",
+        p(&out2),
+        "--deghost",
+        "--deflare",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("deghost:") && err.contains("deflare:"),
+        "{err}"
+    );
+    let img2 = io::read(&out2).unwrap().image;
+    let lit = |i: usize| set.truth[i * 3 + 1] > 0.001;
+    let (a, b) = (
+        log_rms(img.data(), &set.truth, lit),
+        log_rms(img2.data(), &set.truth, lit),
+    );
+    println!("JPEG with --deghost --deflare: log-lum RMS {b:.4} (plain {a:.4}) outside the cavity");
+    assert!(b < a + 0.03, "{a} -> {b}");
+}
+
+#[test]
+fn response_command_writes_rsp_and_plot() {
+    let d = scratch("rsp");
+    let (_, list, _) = bracket(&d, "png", 0);
+    let rsp = d.join("c.rsp");
+    let png = d.join("c.png");
+    for method in ["mitsunaga", "debevec", "robertson"] {
+        let o = candela(&[
+            "response",
+            "--list",
+            p(&list),
+            "--no-align",
+            "--method",
+            method,
+            "-o",
+            p(&rsp),
+            "--plot",
+            p(&png),
+        ]);
+        assert!(
+            o.status.success(),
+            "{method}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let text = std::fs::read_to_string(&rsp).unwrap();
+        assert_eq!(text.lines().count(), 3, "{text}");
+        let r = candela_photo::Response::from_rsp(&text, &rsp).unwrap();
+        // sRGB camera: f(0.5) = 0.214.
+        let v = r.curves[1].eval(0.5);
+        assert!((v / 0.214 - 1.0).abs() < 0.08, "{method}: f(0.5) = {v}");
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    }
+}
+
+/// Exit status 2, the message contains `needle`, and no output (or partial file) exists.
+fn refused(args: &[&str], dir: &Path, out: &Path, needle: &str) {
+    let before = only_files(dir);
+    let o = candela(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: expected '{needle}' in: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "{} was written", out.display());
+    assert_eq!(only_files(dir), before, "files changed");
+}
+
+#[test]
+fn bad_input_is_a_clear_error_without_output() {
+    let d = scratch("bad");
+    let (_, list, paths) = bracket(&d, "png", 0);
+    let out = d.join("out.hdr");
+    let o = p(&out);
+    refused(
+        &["merge", p(&paths[0]), "-o", o, "--stops", "2"],
+        &d,
+        &out,
+        "at least two",
+    );
+    // Different sizes.
+    let small = d.join("small.png");
+    write_codes(&small, 8, 8, &[128; 192]);
+    refused(
+        &["merge", p(&paths[0]), p(&small), "-o", o, "--stops", "2"],
+        &d,
+        &out,
+        "same size",
+    );
+    // All clipped.
+    let white: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let f = d.join(format!("white{i}.png"));
+            write_codes(&f, 16, 16, &[255; 768]);
+            f
+        })
+        .collect();
+    let wl = d.join("white.txt");
+    std::fs::write(&wl, "white0.png 0.1\nwhite1.png 0.2\n").unwrap();
+    refused(
+        &["merge", "--list", p(&wl), "--no-align", "-o", o],
+        &d,
+        &out,
+        "sample pixels",
+    );
+    refused(
+        &[
+            "merge",
+            p(&white[0]),
+            p(&white[1]),
+            "--no-align",
+            "-o",
+            o,
+            "--response",
+            p(&d.join("none.rsp")),
+        ],
+        &d,
+        &out,
+        "none.rsp",
+    );
+    // Missing exposure data (PNG files have no Exif).
+    refused(
+        &["merge", p(&paths[0]), p(&paths[1]), "-o", o],
+        &d,
+        &out,
+        "no Exif exposure time",
+    );
+    // Corrupt JPEG.
+    let bad = d.join("broken.jpg");
+    std::fs::write(
+        &bad,
+        [0xff, 0xd8, 0xff, 0xe0, 0, 16, b'J', b'F', b'I', b'F', 0, 1],
+    )
+    .unwrap();
+    refused(
+        &["merge", p(&paths[0]), p(&bad), "-o", o, "--stops", "1"],
+        &d,
+        &out,
+        "broken.jpg",
+    );
+    // Inconsistent list: times swapped.
+    let swapped = d.join("swapped.txt");
+    let text = std::fs::read_to_string(&list).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let (a, b) = (
+        lines[0].split_once(' ').unwrap(),
+        lines[5].split_once(' ').unwrap(),
+    );
+    let mut fixed = format!("{} {}\n{} {}\n", a.0, b.1, b.0, a.1);
+    for l in &lines[1..5] {
+        fixed.push_str(l);
+        fixed.push('\n');
+    }
+    std::fs::write(&swapped, fixed).unwrap();
+    refused(
+        &["merge", "--list", p(&swapped), "-o", o],
+        &d,
+        &out,
+        "inconsistent",
+    );
+    // A malformed list line and a bad calibration spec.
+    let badlist = d.join("badlist.txt");
+    std::fs::write(&badlist, "exp0.png fast\n").unwrap();
+    refused(
+        &["merge", "--list", p(&badlist), "-o", o],
+        &d,
+        &out,
+        "badlist.txt:1",
+    );
+    refused(
+        &["merge", "--list", p(&list), "-o", o, "--calibrate", "1,2"],
+        &d,
+        &out,
+        "X,Y,LUM",
+    );
+}
