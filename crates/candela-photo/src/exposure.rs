@@ -194,9 +194,9 @@ fn normalise(p: &Path) -> PathBuf {
     std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
-/// A longer exposure must not be clearly darker than a shorter one (mean code over the
-/// pixels that are neither black nor clipped in both): otherwise the exposure data
-/// belong to other files.
+/// A longer exposure must not be clearly darker than a shorter one (by 2 % of the code
+/// range, both in the mean code of the whole frames and over the pixels that are neither
+/// black nor clipped in both): otherwise the exposure data belong to other files.
 fn check_order(frames: &[Frame]) -> Result<()> {
     for pair in frames.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
@@ -210,12 +210,11 @@ fn check_order(frames: &[Frame]) -> Result<()> {
                 n += 1;
             }
         }
+        // Both the whole frames and the pixels usable in both must say so (hand-held
+        // frames are shifted, so one measure alone can flip between near-equal frames).
         let few = n < (a.codes.len() as u64 / 100).max(16);
-        let darker = if few {
-            b.mean_level() + 0.02 < a.mean_level()
-        } else {
-            sb / (n as f64) + 0.02 < sa / (n as f64)
-        };
+        let whole = b.mean_level() + 0.02 < a.mean_level();
+        let darker = whole && (few || sb / (n as f64) + 0.02 < sa / (n as f64));
         if darker {
             return Err(PhotoError::Set(format!(
                 "inconsistent exposures: {} ({} s) is darker than {} ({} s); check the exposure list or Exif data",
