@@ -9,6 +9,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
+
 use crate::error::{PhotoError, Result};
 use crate::frame::Frame;
 
@@ -201,15 +203,25 @@ fn check_order(frames: &[Frame]) -> Result<()> {
     for pair in frames.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
         let (ma, mb) = (a.max_code() as f64, b.max_code() as f64);
-        let (mut sa, mut sb, mut n) = (0.0f64, 0.0f64, 0u64);
-        for (ca, cb) in a.codes.iter().zip(&b.codes) {
-            let (x, y) = (*ca as f64 / ma, *cb as f64 / mb);
-            if x > 0.02 && x < 0.98 && y > 0.02 && y < 0.98 {
-                sa += x;
-                sb += y;
-                n += 1;
-            }
-        }
+        let band = |m: f64| ((0.02 * m) as u16, (0.98 * m).ceil() as u16);
+        let ((la, ha), (lb, hb)) = (band(ma), band(mb));
+        let (sa, sb, n) = a
+            .codes
+            .par_chunks(1 << 15)
+            .zip(b.codes.par_chunks(1 << 15))
+            .map(|(ca, cb)| {
+                let (mut sa, mut sb, mut n) = (0u64, 0u64, 0u64);
+                for (&x, &y) in ca.iter().zip(cb) {
+                    if x > la && x < ha && y > lb && y < hb {
+                        sa += x as u64;
+                        sb += y as u64;
+                        n += 1;
+                    }
+                }
+                (sa, sb, n)
+            })
+            .reduce(|| (0, 0, 0), |p, q| (p.0 + q.0, p.1 + q.1, p.2 + q.2));
+        let (sa, sb) = (sa as f64 / ma, sb as f64 / mb);
         // Both the whole frames and the pixels usable in both must say so (hand-held
         // frames are shifted, so one measure alone can flip between near-equal frames).
         let few = n < (a.codes.len() as u64 / 100).max(16);

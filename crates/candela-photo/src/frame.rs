@@ -1,18 +1,19 @@
 //! One bracketed exposure as the camera wrote it: integer codes (not linearised), so the
 //! response can be recovered rather than assumed.
 //!
-//! PNG and JPEG are decoded by [`candela_image::ldr`], which linearises through the
-//! file's transfer function with a lookup table; the codes are recovered exactly by
-//! searching that same table. 8- and 16-bit integer TIFF is read by
-//! [`candela_image::tiff`], whose samples are the codes over their maximum. Grey files
-//! are repeated into R, G, B; alpha is dropped.
+//! PNG and JPEG are decoded by the `image` crate straight to their 8- or 16-bit samples
+//! (the file's transfer-function tags do not matter: the response is what turns codes
+//! into light), with the same size limits and panic guard as [`candela_image::ldr`]; the
+//! colorimetry is what [`candela_image::ldr`] reports for such a file (sRGB). 8- and
+//! 16-bit integer TIFF is read by [`candela_image::tiff`], whose samples are the codes
+//! over their maximum. Grey files are repeated into R, G, B; alpha is dropped.
 
 use std::path::{Path, PathBuf};
 
-use candela_color::Transfer;
+use candela_image::image::check_dimensions;
 use candela_image::io::Format;
 use candela_image::tiff::TiffEncoding;
-use candela_image::{Channels, Colorimetry, Image, ImageError};
+use candela_image::{Channels, Colorimetry, ErrorKind, Image, ImageError, Position};
 use rayon::prelude::*;
 
 use crate::error::{PhotoError, Result};
@@ -81,12 +82,11 @@ impl Frame {
     /// Decode an exposure from file contents; `path` is for messages and the frame.
     pub fn decode(path: &Path, bytes: &[u8]) -> Result<Frame> {
         let format = Format::detect(bytes);
-        let (image, levels, table) = match format {
+        let (codes, width, height, levels, colorimetry) = match format {
             Some(Format::Png) | Some(Format::Jpeg) => {
-                let (image, info) =
-                    candela_image::ldr::decode(bytes).map_err(|e| e.in_file(path))?;
-                let levels = if info.bit_depth > 8 { 65536 } else { 256 };
-                (image, levels, Some(info.transfer))
+                let (codes, w, h, levels) = decode_ldr(bytes, format == Some(Format::Png))
+                    .map_err(|e| e.in_file(path))?;
+                (codes, w, h, levels, Colorimetry::srgb())
             }
             Some(Format::Tiff) => {
                 let (image, info) =
@@ -103,7 +103,8 @@ impl Frame {
                         ))
                     }
                 };
-                (image, levels, None)
+                let codes = codes_of(&image, levels);
+                (codes, image.width(), image.height(), levels, image.colorimetry)
             }
             Some(other) => {
                 return Err(PhotoError::input(
@@ -129,15 +130,14 @@ impl Frame {
                     .into());
             }
         };
-        let codes = codes_of(&image, levels, table);
         let exif = crate::exposure::read_exif(bytes);
         Ok(Frame {
             path: path.to_path_buf(),
-            width: image.width(),
-            height: image.height(),
+            width,
+            height,
             levels,
             codes,
-            colorimetry: image.colorimetry,
+            colorimetry,
             exif,
             exposure: 0.0,
         })
@@ -184,32 +184,106 @@ pub fn load_all(paths: &[PathBuf]) -> Result<Vec<Frame>> {
     paths.par_iter().map(|p| Frame::load(p)).collect()
 }
 
-/// Recover integer codes from linearised values: for LDR files by searching the decoder's
-/// own table (exact), for integer TIFF by scaling.
-fn codes_of(image: &Image, levels: u32, transfer: Option<Transfer>) -> Vec<u16> {
-    let max = (levels - 1) as f64;
-    let table: Option<Vec<f32>> = transfer.map(|t| {
-        (0..levels)
-            .map(|v| t.decode(v as f64 / max) as f32)
-            .collect()
-    });
-    let to_code = |v: f32| -> u16 {
-        match &table {
-            Some(t) => {
-                let i = t.partition_point(|&e| e < v);
-                if i == 0 {
-                    0
-                } else if i >= t.len() {
-                    (t.len() - 1) as u16
-                } else if (t[i] - v).abs() <= (v - t[i - 1]).abs() {
-                    i as u16
-                } else {
-                    (i - 1) as u16
-                }
-            }
-            None => (v as f64 * max).round().clamp(0.0, max) as u16,
-        }
+/// Decode a PNG or JPEG to RGB codes: (codes, width, height, levels). Sizes are checked
+/// before the decoder allocates, and a decoder panic on hostile data becomes an error.
+fn decode_ldr(
+    bytes: &[u8],
+    png: bool,
+) -> std::result::Result<(Vec<u16>, u32, u32, u32), ImageError> {
+    use image::{DynamicImage, ImageFormat};
+    use std::io::Cursor;
+    let (format, name) = if png {
+        (ImageFormat::Png, "PNG")
+    } else {
+        (ImageFormat::Jpeg, "JPEG")
     };
+    let wrap = |e: image::ImageError, what: &str| {
+        let text = e.to_string();
+        let kind = if text.to_ascii_lowercase().contains("eof") || text.contains("end of") {
+            ErrorKind::Truncated
+        } else if matches!(e, image::ImageError::Unsupported(_)) {
+            ErrorKind::Unsupported
+        } else {
+            ErrorKind::Malformed
+        };
+        ImageError::new(kind, format!("{name} {what}: {text}"), Position::None)
+    };
+    let run = || -> std::result::Result<(Vec<u16>, u32, u32, u32), ImageError> {
+        let (w, h) = image::io::Reader::with_format(Cursor::new(bytes), format)
+            .into_dimensions()
+            .map_err(|e| wrap(e, "header"))?;
+        check_dimensions(w as u64, h as u64, Position::None)?;
+        let mut reader = image::io::Reader::with_format(Cursor::new(bytes), format);
+        let mut limits = image::io::Limits::default();
+        limits.max_image_width = Some(w);
+        limits.max_image_height = Some(h);
+        limits.max_alloc = Some(w as u64 * h as u64 * 8 + (64 << 20));
+        reader.limits(limits);
+        let decoded = reader.decode().map_err(|e| wrap(e, "data"))?;
+        let (codes, levels) = match decoded {
+            DynamicImage::ImageLuma8(b) => (
+                b.as_raw()
+                    .par_iter()
+                    .flat_map_iter(|&v| [v as u16; 3])
+                    .collect(),
+                256,
+            ),
+            DynamicImage::ImageLumaA8(b) => (
+                b.as_raw()
+                    .par_chunks_exact(2)
+                    .flat_map_iter(|p| [p[0] as u16; 3])
+                    .collect(),
+                256,
+            ),
+            DynamicImage::ImageRgb8(b) => (b.as_raw().par_iter().map(|&v| v as u16).collect(), 256),
+            DynamicImage::ImageRgba8(b) => (
+                b.as_raw()
+                    .par_chunks_exact(4)
+                    .flat_map_iter(|p| [p[0] as u16, p[1] as u16, p[2] as u16])
+                    .collect(),
+                256,
+            ),
+            DynamicImage::ImageLuma16(b) => (
+                b.as_raw().par_iter().flat_map_iter(|&v| [v; 3]).collect(),
+                65536,
+            ),
+            DynamicImage::ImageLumaA16(b) => (
+                b.as_raw()
+                    .par_chunks_exact(2)
+                    .flat_map_iter(|p| [p[0]; 3])
+                    .collect(),
+                65536,
+            ),
+            DynamicImage::ImageRgb16(b) => (b.into_raw(), 65536),
+            DynamicImage::ImageRgba16(b) => (
+                b.as_raw()
+                    .par_chunks_exact(4)
+                    .flat_map_iter(|p| [p[0], p[1], p[2]])
+                    .collect(),
+                65536,
+            ),
+            other => {
+                return Err(ImageError::new(
+                    ErrorKind::Unsupported,
+                    format!("{name} sample layout {:?}", other.color()),
+                    Position::None,
+                ))
+            }
+        };
+        Ok((codes, w, h, levels))
+    };
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|_| {
+        Err(ImageError::new(
+            ErrorKind::Malformed,
+            format!("the {name} decoder failed on malformed data"),
+            Position::None,
+        ))
+    })
+}
+
+/// Integer codes of an integer TIFF read as values over the maximum code.
+fn codes_of(image: &Image, levels: u32) -> Vec<u16> {
+    let max = (levels - 1) as f32;
     let c = image.channels().count();
     let grey = image.channels() == Channels::Y;
     image
@@ -217,7 +291,7 @@ fn codes_of(image: &Image, levels: u32, transfer: Option<Transfer>) -> Vec<u16> 
         .par_chunks_exact(c)
         .flat_map_iter(|p| {
             let rgb = if grey { [p[0]; 3] } else { [p[0], p[1], p[2]] };
-            rgb.map(to_code)
+            rgb.map(|v| (v * max).round().clamp(0.0, max) as u16)
         })
         .collect()
 }
@@ -225,6 +299,7 @@ fn codes_of(image: &Image, levels: u32, transfer: Option<Transfer>) -> Vec<u16> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use candela_color::Transfer;
     use candela_image::io::WriteSpec;
 
     #[test]
