@@ -48,13 +48,13 @@ struct Level {
     grey: Vec<u8>,
 }
 
-/// A threshold bitmap and exclusion bitmap, one byte per pixel (1 or 0), for speed of
-/// the shifted XOR over rows (vectorised by the compiler).
+/// The threshold bitmap (bit 0) and the exclusion bitmap (bit 1: 1 where the pixel is
+/// far enough from the threshold to count), one byte per pixel, for speed of the shifted
+/// comparison over rows (vectorised by the compiler).
 struct Bitmaps {
     w: usize,
     h: usize,
-    tb: Vec<u8>,
-    eb: Vec<u8>,
+    bits: Vec<u8>,
 }
 
 fn half(l: &Level) -> Level {
@@ -116,17 +116,17 @@ fn pair_percentile(a: &[u8], b: &[u8], noise: u8) -> f64 {
 
 fn bitmaps(l: &Level, noise: u8, p: f64) -> Bitmaps {
     let median = percentile(&histogram(&l.grey), l.grey.len(), p);
-    let tb = l.grey.par_iter().map(|&v| (v > median) as u8).collect();
-    let eb = l
+    let bits = l
         .grey
         .par_iter()
-        .map(|&v| ((v as i32 - median as i32).abs() > noise as i32) as u8)
+        .map(|&v| {
+            (v > median) as u8 | ((((v as i32 - median as i32).abs() > noise as i32) as u8) << 1)
+        })
         .collect();
     Bitmaps {
         w: l.w,
         h: l.h,
-        tb,
-        eb,
+        bits,
     }
 }
 
@@ -174,24 +174,23 @@ fn difference(a: &Bitmaps, b: &Bitmaps, dx: i64, dy: i64) -> (u64, u64) {
         .map(|y| {
             let ra = (y * w) as usize;
             let rb = ((y - dy) * w) as usize;
-            let ta = &a.tb[ra + x0 as usize..ra + x1 as usize];
-            let ea = &a.eb[ra + x0 as usize..ra + x1 as usize];
-            let tb = &b.tb[rb + (x0 - dx) as usize..rb + (x1 - dx) as usize];
-            let eb = &b.eb[rb + (x0 - dx) as usize..rb + (x1 - dx) as usize];
+            let pa = &a.bits[ra + x0 as usize..ra + x1 as usize];
+            let pb = &b.bits[rb + (x0 - dx) as usize..rb + (x1 - dx) as usize];
             let (mut n, mut v) = (0u32, 0u32);
-            for i in 0..ta.len() {
-                let e = ea[i] & eb[i];
-                n += ((ta[i] ^ tb[i]) & e) as u32;
-                v += e as u32;
+            for (&p, &q) in pa.iter().zip(pb) {
+                let both = p & q;
+                n += (((p ^ q) & (both >> 1)) & 1) as u32;
+                v += (both >> 1) as u32;
             }
             (n as u64, v as u64)
         })
         .reduce(|| (0, 0), |p, q| (p.0 + q.0, p.1 + q.1))
 }
 
-/// Search radius at each finer level around the doubled coarser offset (Ward uses 1; 2
-/// lets a finer level undo a one-pixel mistake of the coarser one, where little of the
-/// frame is unclipped, at 25 instead of 9 tries per level).
+/// Search radius at each intermediate level around the doubled coarser offset (Ward uses
+/// 1; 2 lets a finer level undo a one-pixel mistake of the coarser one, where little of
+/// the frame is unclipped, at 25 instead of 9 tries per level). The finest level, the
+/// costly one, tries Ward's 9.
 const SEARCH: i64 = 2;
 
 /// The shift (dx, dy) of `b` relative to `a`: `b` shows `a`'s pixel (x, y) at
@@ -208,6 +207,8 @@ fn shift_between(a: &[Bitmaps], b: &[Bitmaps], max_shift: u32) -> (i32, i32) {
         let quarter = (a[l].w.min(a[l].h) / 4) as i64;
         let r = if l + 1 == levels {
             ((max_shift as i64 >> l) + 1).min(quarter.max(1))
+        } else if l == 0 {
+            1
         } else {
             SEARCH
         };

@@ -200,7 +200,8 @@ fn normalise(p: &Path) -> PathBuf {
 /// range, both in the mean code of the whole frames and over the pixels that are neither
 /// black nor clipped in both): otherwise the exposure data belong to other files.
 fn check_order(frames: &[Frame]) -> Result<()> {
-    for pair in frames.windows(2) {
+    let means: Vec<f64> = frames.iter().map(Frame::mean_level).collect();
+    for (i, pair) in frames.windows(2).enumerate() {
         let (a, b) = (&pair[0], &pair[1]);
         let (ma, mb) = (a.max_code() as f64, b.max_code() as f64);
         let band = |m: f64| ((0.02 * m) as u16, (0.98 * m).ceil() as u16);
@@ -225,7 +226,7 @@ fn check_order(frames: &[Frame]) -> Result<()> {
         // Both the whole frames and the pixels usable in both must say so (hand-held
         // frames are shifted, so one measure alone can flip between near-equal frames).
         let few = n < (a.codes.len() as u64 / 100).max(16);
-        let whole = b.mean_level() + 0.02 < a.mean_level();
+        let whole = means[i + 1] + 0.02 < means[i];
         let darker = whole && (few || sb / (n as f64) + 0.02 < sa / (n as f64));
         if darker {
             return Err(PhotoError::Set(format!(

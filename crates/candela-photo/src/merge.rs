@@ -114,25 +114,32 @@ pub fn merge(
     let view = View { shifts, w, h };
     let max = (levels - 1) as u16;
     let mut out = vec![0f32; (w * h * 3) as usize];
+    let nf = frames.len();
     let valid: u64 = out
         .par_chunks_mut((w * 3) as usize)
         .enumerate()
         .map(|(y, row)| {
             let mut valid = 0u64;
+            // Per row, not per pixel: each frame's code index of the current pixel.
+            let mut at: Vec<Option<usize>> = vec![None; nf];
             for x in 0..w {
+                for (q, a) in at.iter_mut().enumerate() {
+                    *a = view.index(q, x, y as i64);
+                }
                 for c in 0..3 {
-                    let (mut num, mut den) = (0f64, 0f64);
+                    let (mut num, mut den) = (0f32, 0f32);
                     let (mut shortest_clipped, mut longest) = (None, None);
-                    for q in 0..frames.len() {
-                        let Some(i) = view.index(q, x, y as i64) else {
+                    for (q, a) in at.iter().enumerate() {
+                        let Some(i) = *a else {
                             continue;
                         };
                         let code = frames[q].codes[i + c] as usize;
-                        let t = exposures[q];
-                        let wt = tables.weight[c][code] as f64;
+                        let t = exposures[q] as f32;
+                        let wt = tables.weight[c][code];
                         if wt > 0.0 {
-                            num += wt * t * tables.lin[c][code] as f64;
-                            den += wt * t * t;
+                            let wt_t = wt * t;
+                            num += wt_t * tables.lin[c][code];
+                            den += wt_t * t;
                         } else if code as u16 >= max / 2 {
                             if shortest_clipped.is_none() {
                                 shortest_clipped = Some(q);
@@ -145,13 +152,13 @@ pub fn merge(
                         valid += 1;
                         num / den
                     } else if let Some(q) = shortest_clipped {
-                        tables.lin[c][max as usize] as f64 / exposures[q]
+                        tables.lin[c][max as usize] / exposures[q] as f32
                     } else if let Some((q, code)) = longest {
-                        tables.lin[c][code] as f64 / exposures[q]
+                        tables.lin[c][code] / exposures[q] as f32
                     } else {
                         0.0
                     };
-                    row[(x * 3) as usize + c] = v as f32;
+                    row[(x * 3) as usize + c] = v;
                 }
             }
             valid
