@@ -326,3 +326,38 @@ fn bad_input_is_a_clear_error_without_output() {
         "X,Y,LUM",
     );
 }
+
+#[test]
+fn merge_reads_exif_and_calibrates_from_it() {
+    let d = scratch("exif");
+    let (set, _, paths) = bracket(&d, "jpg", 0);
+    let times = [(1u32, 4000u32), (1, 500), (1, 60), (1, 8), (1, 1), (4, 1)];
+    let mut args: Vec<String> = vec!["merge".into()];
+    for (path, &(num, den)) in paths.iter().zip(&times) {
+        let jpeg = std::fs::read(path).unwrap();
+        let mut with = jpeg[..2].to_vec();
+        with.extend(candela_photo::exposure::exif_segment(num, den, 40, 100));
+        with.extend(&jpeg[2..]);
+        std::fs::write(path, with).unwrap();
+        args.push(p(path).into());
+    }
+    let out = d.join("exif.hdr");
+    args.extend(["--no-align", "-o", p(&out), "--calibrate", "exif"].map(String::from));
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = candela(&a);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = io::read(&out).unwrap().image;
+    let rms = log_rms(img.data(), &set.truth, |_| true);
+    assert!(rms < 0.1, "log RMS {rms}");
+    // f/4, ISO 100: exposures are t/16, so a merged value of 1 at t = 1 s is 16 units of
+    // the simulated irradiance; the 1.2 cd/m² camera constant then fixes luminance.
+    let y = img.luminance_values().unwrap();
+    let truth_y: f64 = set
+        .truth
+        .chunks_exact(3)
+        .map(|t| 0.2126 * t[0] as f64 + 0.7152 * t[1] as f64 + 0.0722 * t[2] as f64)
+        .sum();
+    let ours: f64 = y.iter().sum::<f64>() * img.cd_per_unit();
+    let expect = truth_y * 16.0 * 1.2;
+    assert!((ours / expect - 1.0).abs() < 0.1, "{ours} vs {expect}");
+}

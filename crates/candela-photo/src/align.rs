@@ -41,20 +41,32 @@ impl Default for AlignOptions {
 /// Coarsest pyramid level's shorter side, pixels (at least).
 const COARSEST: usize = 64;
 
-/// One pyramid level of a grey image.
+/// One pyramid level of a grey image, with its histogram.
 struct Level {
     w: usize,
     h: usize,
     grey: Vec<u8>,
+    hist: [usize; 256],
 }
 
-/// The threshold bitmap (bit 0) and the exclusion bitmap (bit 1: 1 where the pixel is
-/// far enough from the threshold to count), one byte per pixel, for speed of the shifted
-/// comparison over rows (vectorised by the compiler).
+impl Level {
+    fn new(w: usize, h: usize, grey: Vec<u8>) -> Level {
+        let hist = histogram(&grey);
+        Level { w, h, grey, hist }
+    }
+}
+
+/// The threshold bitmap and the exclusion bitmap (1 where the pixel is far enough from
+/// the threshold to count), packed 64 pixels to a word, rows padded to whole words with
+/// zero exclusion bits, as Ward packs them: a shifted comparison is a funnel shift, an
+/// XOR, an AND and a population count per 64 pixels.
 struct Bitmaps {
     w: usize,
     h: usize,
-    bits: Vec<u8>,
+    /// Words per row.
+    wpr: usize,
+    tb: Vec<u64>,
+    eb: Vec<u64>,
 }
 
 fn half(l: &Level) -> Level {
@@ -73,7 +85,7 @@ fn half(l: &Level) -> Level {
             *v = ((s + 2) / 4) as u8;
         }
     });
-    Level { w, h, grey }
+    Level::new(w, h, grey)
 }
 
 /// The grey value at `percentile` (0..1) of a histogram.
@@ -90,24 +102,35 @@ fn percentile(hist: &[usize; 256], total: usize, p: f64) -> u8 {
 }
 
 fn histogram(grey: &[u8]) -> [usize; 256] {
-    let mut hist = [0usize; 256];
-    for &v in grey {
-        hist[v as usize] += 1;
-    }
-    hist
+    grey.par_chunks(1 << 16)
+        .map(|c| {
+            let mut hist = [0usize; 256];
+            for &v in c {
+                hist[v as usize] += 1;
+            }
+            hist
+        })
+        .reduce(
+            || [0usize; 256],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    *x += y;
+                }
+                a
+            },
+        )
 }
 
 /// The threshold percentile for a pair: the median (Ward's choice) unless it lies in
 /// the clipped or black codes of either image, then the percentile nearest 50 % whose
 /// values are clear of both ends in both images (Ward 2003 §3 suggests this for very
 /// bright or dark exposures).
-fn pair_percentile(a: &[u8], b: &[u8], noise: u8) -> f64 {
-    let (ha, hb) = (histogram(a), histogram(b));
+fn pair_percentile(ha: &[usize; 256], hb: &[usize; 256], count: usize, noise: u8) -> f64 {
     let ok = |v: u8| v as i32 > 4 * noise as i32 && (v as i32) < 255 - 4 * noise as i32;
     for p in [
         0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9, 0.05, 0.95, 0.02, 0.98, 0.01, 0.99,
     ] {
-        if ok(percentile(&ha, a.len(), p)) && ok(percentile(&hb, b.len(), p)) {
+        if ok(percentile(ha, count, p)) && ok(percentile(hb, count, p)) {
             return p;
         }
     }
@@ -115,29 +138,59 @@ fn pair_percentile(a: &[u8], b: &[u8], noise: u8) -> f64 {
 }
 
 fn bitmaps(l: &Level, noise: u8, p: f64) -> Bitmaps {
-    let median = percentile(&histogram(&l.grey), l.grey.len(), p);
-    let bits = l
-        .grey
-        .par_iter()
-        .map(|&v| {
-            (v > median) as u8 | ((((v as i32 - median as i32).abs() > noise as i32) as u8) << 1)
-        })
-        .collect();
+    let median = percentile(&l.hist, l.grey.len(), p) as i32;
+    let wpr = l.w.div_ceil(64);
+    let mut tb = vec![0u64; wpr * l.h];
+    let mut eb = vec![0u64; wpr * l.h];
+    tb.par_chunks_mut(wpr)
+        .zip(eb.par_chunks_mut(wpr))
+        .enumerate()
+        .for_each(|(y, (t, e))| {
+            let row = &l.grey[y * l.w..(y + 1) * l.w];
+            for (k, chunk) in row.chunks(64).enumerate() {
+                let (mut tw, mut ew) = (0u64, 0u64);
+                for (i, &v) in chunk.iter().enumerate() {
+                    let v = v as i32;
+                    tw |= ((v > median) as u64) << i;
+                    ew |= (((v - median).abs() > noise as i32) as u64) << i;
+                }
+                t[k] = tw;
+                e[k] = ew;
+            }
+        });
     Bitmaps {
         w: l.w,
         h: l.h,
-        bits,
+        wpr,
+        tb,
+        eb,
+    }
+}
+
+/// Word `k` of a packed row shifted so that bit x holds the row's bit x − s.
+#[inline]
+fn shifted_word(row: &[u64], k: usize, s: i64) -> u64 {
+    let get = |i: i64| -> u64 {
+        if i >= 0 && (i as usize) < row.len() {
+            row[i as usize]
+        } else {
+            0
+        }
+    };
+    let o = s.div_euclid(64);
+    let r = s.rem_euclid(64) as u32;
+    let k = k as i64;
+    if r == 0 {
+        get(k - o)
+    } else {
+        (get(k - o) << r) | (get(k - o - 1) >> (64 - r))
     }
 }
 
 /// Grey pyramid of a frame, finest first, down to [`COARSEST`] pixels on the shorter
 /// side (at most seven levels).
 fn pyramid(frame: &Frame) -> Vec<Level> {
-    let mut level = Level {
-        w: frame.width as usize,
-        h: frame.height as usize,
-        grey: frame.grey8(),
-    };
+    let mut level = Level::new(frame.width as usize, frame.height as usize, frame.grey8());
     let mut out = Vec::new();
     for _ in 0..7 {
         let next = (level.w.min(level.h) >= 2 * COARSEST).then(|| half(&level));
@@ -150,39 +203,31 @@ fn pyramid(frame: &Frame) -> Vec<Level> {
     out
 }
 
-/// Shift of `b` relative to `a` (see [`shift_between`]) from grey pyramids.
-fn pair_shift(a: &[Level], b: &[Level], opts: &AlignOptions) -> (i32, i32) {
-    let p = pair_percentile(&a[0].grey, &b[0].grey, opts.noise);
-    let ba: Vec<Bitmaps> = a.iter().map(|l| bitmaps(l, opts.noise, p)).collect();
-    let bb: Vec<Bitmaps> = b.iter().map(|l| bitmaps(l, opts.noise, p)).collect();
-    shift_between(&ba, &bb, opts.max_shift)
-}
-
 /// Differing and comparable (non-excluded in both) bits with `b` shifted by (dx, dy):
-/// compares `a(x, y)` with `b(x − dx, y − dy)` over the overlap.
+/// compares `a(x, y)` with `b(x − dx, y − dy)` over the overlap (bits shifted in from
+/// outside `b` have zero exclusion bits, so they never count).
 fn difference(a: &Bitmaps, b: &Bitmaps, dx: i64, dy: i64) -> (u64, u64) {
     let (w, h) = (a.w as i64, a.h as i64);
-    let x0 = dx.max(0);
-    let x1 = (w + dx.min(0)).min(w);
     let y0 = dy.max(0);
     let y1 = (h + dy.min(0)).min(h);
-    if x1 <= x0 || y1 <= y0 {
+    if dx.abs() >= w || y1 <= y0 {
         return (0, 0);
     }
+    let wpr = a.wpr;
     (y0..y1)
         .into_par_iter()
         .map(|y| {
-            let ra = (y * w) as usize;
-            let rb = ((y - dy) * w) as usize;
-            let pa = &a.bits[ra + x0 as usize..ra + x1 as usize];
-            let pb = &b.bits[rb + (x0 - dx) as usize..rb + (x1 - dx) as usize];
-            let (mut n, mut v) = (0u32, 0u32);
-            for (&p, &q) in pa.iter().zip(pb) {
-                let both = p & q;
-                n += (((p ^ q) & (both >> 1)) & 1) as u32;
-                v += (both >> 1) as u32;
+            let ra = y as usize * wpr;
+            let rb = (y - dy) as usize * wpr;
+            let (ta, ea) = (&a.tb[ra..ra + wpr], &a.eb[ra..ra + wpr]);
+            let (tb, eb) = (&b.tb[rb..rb + wpr], &b.eb[rb..rb + wpr]);
+            let (mut n, mut v) = (0u64, 0u64);
+            for k in 0..wpr {
+                let e = ea[k] & shifted_word(eb, k, dx);
+                n += ((ta[k] ^ shifted_word(tb, k, dx)) & e).count_ones() as u64;
+                v += e.count_ones() as u64;
             }
-            (n as u64, v as u64)
+            (n, v)
         })
         .reduce(|| (0, 0), |p, q| (p.0 + q.0, p.1 + q.1))
 }
@@ -239,12 +284,10 @@ fn shift_between(a: &[Bitmaps], b: &[Bitmaps], max_shift: u32) -> (i32, i32) {
     (dx as i32, dy as i32)
 }
 
-/// Score (share of differing comparable bits, finest level) of `b` at shift (dx, dy)
+/// Score (share of differing comparable bits, finest level) of `b` at shift `d`
 /// relative to `a`.
-fn pair_score(a: &[Level], b: &[Level], opts: &AlignOptions, d: (i32, i32)) -> f64 {
-    let p = pair_percentile(&a[0].grey, &b[0].grey, opts.noise);
-    let (ba, bb) = (bitmaps(&a[0], opts.noise, p), bitmaps(&b[0], opts.noise, p));
-    let (n, valid) = difference(&ba, &bb, d.0 as i64, d.1 as i64);
+fn pair_score(a: &Bitmaps, b: &Bitmaps, d: (i32, i32)) -> f64 {
+    let (n, valid) = difference(a, b, d.0 as i64, d.1 as i64);
     if valid < 16 {
         f64::INFINITY
     } else {
@@ -258,43 +301,82 @@ fn pair_score(a: &[Level], b: &[Level], opts: &AlignOptions, d: (i32, i32)) -> f
 /// Each frame has two candidates: its neighbour's shift plus the pair shift (Ward's
 /// chaining) and its shift found directly against the middle frame; the one whose
 /// bitmaps agree better with the neighbour's and the middle frame's at the finest level
-/// (sum of the two disagreement shares) is kept.
+/// (sum of the two disagreement shares) is kept. Bitmap pyramids are built once per
+/// frame and threshold percentile.
 pub fn align(frames: &[Frame], opts: &AlignOptions) -> Vec<(i32, i32)> {
     let pyramids: Vec<Vec<Level>> = frames.par_iter().map(pyramid).collect();
+    let count = pyramids[0][0].grey.len();
     let n = frames.len();
     let reference = n / 2;
     let neighbour = |q: usize| if q < reference { q + 1 } else { q - 1 };
-    // (pair shift to the neighbour, direct shift to the reference)
-    let found: Vec<((i32, i32), (i32, i32))> = (0..n)
-        .into_par_iter()
-        .map(|q| {
-            if q == reference {
-                ((0, 0), (0, 0))
-            } else {
-                let k = neighbour(q);
-                let pair = pair_shift(&pyramids[k], &pyramids[q], opts);
-                let direct = if k == reference {
-                    pair
-                } else {
-                    pair_shift(&pyramids[reference], &pyramids[q], opts)
-                };
-                (pair, direct)
+    // The pairs compared: (a, b) = (neighbour, q) and (reference, q).
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    for q in (0..n).filter(|&q| q != reference) {
+        pairs.push((neighbour(q), q));
+        if neighbour(q) != reference {
+            pairs.push((reference, q));
+        }
+    }
+    let percentile_of = |a: usize, b: usize| {
+        pair_percentile(
+            &pyramids[a][0].hist,
+            &pyramids[b][0].hist,
+            count,
+            opts.noise,
+        )
+    };
+    let key = |f: usize, p: f64| (f, p.to_bits());
+    let mut keys: Vec<(usize, u64)> = Vec::new();
+    for &(a, b) in &pairs {
+        let p = percentile_of(a, b);
+        for k in [key(a, p), key(b, p)] {
+            if !keys.contains(&k) {
+                keys.push(k);
             }
+        }
+    }
+    let built: Vec<Vec<Bitmaps>> = keys
+        .par_iter()
+        .map(|&(f, p)| {
+            pyramids[f]
+                .iter()
+                .map(|l| bitmaps(l, opts.noise, f64::from_bits(p)))
+                .collect()
         })
         .collect();
+    let bitmaps_of = |a: usize, b: usize| -> (&[Bitmaps], &[Bitmaps]) {
+        let p = percentile_of(a, b);
+        let find = |k| &built[keys.iter().position(|x| *x == k).expect("built above")];
+        (find(key(a, p)), find(key(b, p)))
+    };
+    let shifts_found: Vec<(i32, i32)> = pairs
+        .par_iter()
+        .map(|&(a, b)| {
+            let (ba, bb) = bitmaps_of(a, b);
+            shift_between(ba, bb, opts.max_shift)
+        })
+        .collect();
+    let found =
+        |a: usize, b: usize| shifts_found[pairs.iter().position(|x| *x == (a, b)).expect("pair")];
     let mut shifts = vec![(0, 0); n];
     let order: Vec<usize> = (0..reference).rev().chain(reference + 1..n).collect();
     for q in order {
         let k = neighbour(q);
-        let (pair, direct) = found[q];
+        let pair = found(k, q);
         let chained = (shifts[k].0 + pair.0, shifts[k].1 + pair.1);
+        let direct = if k == reference {
+            chained
+        } else {
+            found(reference, q)
+        };
         shifts[q] = if chained == direct {
             chained
         } else {
             let rel = |s: (i32, i32)| (s.0 - shifts[k].0, s.1 - shifts[k].1);
             let score = |s: (i32, i32)| {
-                pair_score(&pyramids[k], &pyramids[q], opts, rel(s))
-                    + pair_score(&pyramids[reference], &pyramids[q], opts, s)
+                let (na, nb) = bitmaps_of(k, q);
+                let (ra, rb) = bitmaps_of(reference, q);
+                pair_score(&na[0], &nb[0], rel(s)) + pair_score(&ra[0], &rb[0], s)
             };
             let (sc, sd) = (score(chained), score(direct));
             if sd < sc {
@@ -328,6 +410,49 @@ mod tests {
             }
         }
         Frame::from_codes("t", w, h, 256, codes, k).unwrap()
+    }
+
+    #[test]
+    fn packed_comparison_matches_a_direct_count() {
+        let (w, h) = (150usize, 7usize);
+        let grey = |seed: u64| -> Level {
+            let mut r = crate::simulate::Rng::new(seed);
+            Level::new(
+                w,
+                h,
+                (0..w * h).map(|_| (r.uniform() * 255.0) as u8).collect(),
+            )
+        };
+        let (la, lb) = (grey(1), grey(2));
+        let (a, b) = (bitmaps(&la, 4, 0.5), bitmaps(&lb, 4, 0.5));
+        let ma = percentile(&la.hist, la.grey.len(), 0.5) as i32;
+        let mb = percentile(&lb.hist, lb.grey.len(), 0.5) as i32;
+        for (dx, dy) in [
+            (0i64, 0i64),
+            (1, 0),
+            (-1, 2),
+            (63, 1),
+            (64, -1),
+            (-65, 0),
+            (100, 3),
+        ] {
+            let (mut n, mut v) = (0u64, 0u64);
+            for y in 0..h as i64 {
+                for x in 0..w as i64 {
+                    let (bx, by) = (x - dx, y - dy);
+                    if bx < 0 || by < 0 || bx >= w as i64 || by >= h as i64 {
+                        continue;
+                    }
+                    let pa = la.grey[(y * w as i64 + x) as usize] as i32;
+                    let pb = lb.grey[(by * w as i64 + bx) as usize] as i32;
+                    if (pa - ma).abs() > 4 && (pb - mb).abs() > 4 {
+                        v += 1;
+                        n += ((pa > ma) != (pb > mb)) as u64;
+                    }
+                }
+            }
+            assert_eq!(difference(&a, &b, dx, dy), (n, v), "shift ({dx}, {dy})");
+        }
     }
 
     #[test]

@@ -208,8 +208,10 @@ fn check_order(frames: &[Frame]) -> Result<()> {
         let ((la, ha), (lb, hb)) = (band(ma), band(mb));
         let (sa, sb, n) = a
             .codes
-            .par_chunks(1 << 15)
-            .zip(b.codes.par_chunks(1 << 15))
+            // Every eighth run of 4096 codes is plenty for a consistency check.
+            .par_chunks(1 << 12)
+            .zip(b.codes.par_chunks(1 << 12))
+            .step_by(8)
             .map(|(ca, cb)| {
                 let (mut sa, mut sb, mut n) = (0u64, 0u64, 0u64);
                 for (&x, &y) in ca.iter().zip(cb) {
@@ -241,9 +243,65 @@ fn check_order(frames: &[Frame]) -> Result<()> {
     Ok(())
 }
 
+/// A JPEG APP1 Exif segment (little-endian TIFF) with ExposureTime `num/den`, FNumber
+/// `f/10` and PhotographicSensitivity `iso`: for tests here and in the CLI's.
+pub fn exif_segment(num: u32, den: u32, f_tenths: u32, iso: u16) -> Vec<u8> {
+    let mut t: Vec<u8> = b"II*\0".to_vec();
+    let le32 = |v: u32| v.to_le_bytes();
+    let le16 = |v: u16| v.to_le_bytes();
+    t.extend(le32(8));
+    // IFD0: one entry, the Exif IFD pointer.
+    t.extend(le16(1));
+    t.extend(le16(0x8769));
+    t.extend(le16(4));
+    t.extend(le32(1));
+    t.extend(le32(26));
+    t.extend(le32(0));
+    // Exif IFD at 26: three entries, rationals at 68 and 76.
+    t.extend(le16(3));
+    for (tag, kind, value) in [
+        (0x829au16, 5u16, 68u32),
+        (0x829d, 5, 76),
+        (0x8827, 3, iso as u32),
+    ] {
+        t.extend(le16(tag));
+        t.extend(le16(kind));
+        t.extend(le32(1));
+        t.extend(le32(value));
+    }
+    t.extend(le32(0));
+    for v in [num, den, f_tenths, 10] {
+        t.extend(le32(v));
+    }
+    let mut seg = vec![0xff, 0xe1];
+    seg.extend(((t.len() + 8) as u16).to_be_bytes());
+    seg.extend(b"Exif\0\0");
+    seg.extend(t);
+    seg
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exif_exposure_is_read_from_a_jpeg() {
+        let img = candela_image::Image::new(8, 8, candela_image::Channels::Rgb).unwrap();
+        let spec = candela_image::io::WriteSpec {
+            format: candela_image::io::Format::Jpeg,
+            ..Default::default()
+        };
+        let jpeg = candela_image::io::encode(&img, &spec).unwrap();
+        let mut with = jpeg[..2].to_vec();
+        with.extend(exif_segment(1, 250, 80, 200));
+        with.extend(&jpeg[2..]);
+        let e = read_exif(&with).expect("exif block");
+        assert!((e.time_s.unwrap() - 0.004).abs() < 1e-12, "{e:?}");
+        assert_eq!((e.f_number, e.iso), (Some(8.0), Some(200.0)));
+        assert!(read_exif(&jpeg).is_none());
+        let f = crate::frame::Frame::decode(Path::new("e.jpg"), &with).unwrap();
+        assert_eq!(f.exif, Some(e));
+    }
 
     fn frame(name: &str, level: u16) -> Frame {
         Frame::from_codes(name, 4, 4, 256, vec![level; 48], 0.0).unwrap()

@@ -111,55 +111,71 @@ pub fn merge(
     }
     let tables = Tables::new(response, levels);
     let (w, h) = (frames[0].width as i64, frames[0].height as i64);
-    let view = View { shifts, w, h };
     let max = (levels - 1) as u16;
     let mut out = vec![0f32; (w * h * 3) as usize];
-    let nf = frames.len();
+    if frames.len() > u16::MAX as usize {
+        return Err(PhotoError::Set(format!(
+            "{} exposures is too many",
+            frames.len()
+        )));
+    }
+    let none = u16::MAX;
+    let wu = w as usize;
     let valid: u64 = out
-        .par_chunks_mut((w * 3) as usize)
+        .par_chunks_mut(wu * 3)
         .enumerate()
         .map(|(y, row)| {
-            let mut valid = 0u64;
-            // Per row, not per pixel: each frame's code index of the current pixel.
-            let mut at: Vec<Option<usize>> = vec![None; nf];
-            for x in 0..w {
-                for (q, a) in at.iter_mut().enumerate() {
-                    *a = view.index(q, x, y as i64);
+            // Per row (not per pixel): sums and the fallbacks, frame by frame over
+            // contiguous codes.
+            let mut num = vec![0f32; wu * 3];
+            let mut den = vec![0f32; wu * 3];
+            let mut clipped = vec![none; wu * 3];
+            let mut dark = vec![(none, 0u16); wu * 3];
+            for (q, f) in frames.iter().enumerate() {
+                let (dx, dy) = (shifts[q].0 as i64, shifts[q].1 as i64);
+                let sy = y as i64 - dy;
+                if sy < 0 || sy >= h {
+                    continue;
                 }
-                for c in 0..3 {
-                    let (mut num, mut den) = (0f32, 0f32);
-                    let (mut shortest_clipped, mut longest) = (None, None);
-                    for (q, a) in at.iter().enumerate() {
-                        let Some(i) = *a else {
-                            continue;
-                        };
-                        let code = frames[q].codes[i + c] as usize;
-                        let t = exposures[q] as f32;
-                        let wt = tables.weight[c][code];
-                        if wt > 0.0 {
-                            let wt_t = wt * t;
-                            num += wt_t * tables.lin[c][code];
-                            den += wt_t * t;
-                        } else if code as u16 >= max / 2 {
-                            if shortest_clipped.is_none() {
-                                shortest_clipped = Some(q);
-                            }
-                        } else {
-                            longest = Some((q, code));
+                let x0 = dx.max(0);
+                let x1 = (w + dx).min(w);
+                if x1 <= x0 {
+                    continue;
+                }
+                let start = ((sy * w + x0 - dx) * 3) as usize;
+                let src = &f.codes[start..start + ((x1 - x0) * 3) as usize];
+                let o0 = (x0 * 3) as usize;
+                let t = exposures[q] as f32;
+                for (j, &code) in src.iter().enumerate() {
+                    let o = o0 + j;
+                    let c = j % 3;
+                    let wt = tables.weight[c][code as usize];
+                    if wt > 0.0 {
+                        let wt_t = wt * t;
+                        num[o] += wt_t * tables.lin[c][code as usize];
+                        den[o] += wt_t * t;
+                    } else if code >= max / 2 {
+                        if clipped[o] == none {
+                            clipped[o] = q as u16;
                         }
-                    }
-                    let v = if den > 0.0 {
-                        valid += 1;
-                        num / den
-                    } else if let Some(q) = shortest_clipped {
-                        tables.lin[c][max as usize] / exposures[q] as f32
-                    } else if let Some((q, code)) = longest {
-                        tables.lin[c][code] / exposures[q] as f32
                     } else {
-                        0.0
-                    };
-                    row[(x * 3) as usize + c] = v;
+                        dark[o] = (q as u16, code);
+                    }
                 }
+            }
+            let mut valid = 0u64;
+            for (o, v) in row.iter_mut().enumerate() {
+                let c = o % 3;
+                *v = if den[o] > 0.0 {
+                    valid += 1;
+                    num[o] / den[o]
+                } else if clipped[o] != none {
+                    tables.lin[c][max as usize] / exposures[clipped[o] as usize] as f32
+                } else if dark[o].0 != none {
+                    tables.lin[c][dark[o].1 as usize] / exposures[dark[o].0 as usize] as f32
+                } else {
+                    0.0
+                };
             }
             valid
         })
