@@ -331,6 +331,77 @@ mod tests {
     }
 
     #[test]
+    fn sixteen_bit_png_keeps_sixteen_bit_codes() {
+        let dir = std::env::temp_dir().join(format!("candela-photo-f16-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let codes: Vec<u16> = (0..64u32)
+            .flat_map(|i| [i as u16 * 1000, 65535 - i as u16 * 900, 7 * i as u16])
+            .collect();
+        let data: Vec<f32> = codes
+            .iter()
+            .map(|&c| Transfer::Srgb.decode(c as f64 / 65535.0) as f32)
+            .collect();
+        let mut img = Image::from_data(8, 8, Channels::Rgb, data).unwrap();
+        img.colorimetry = Colorimetry::srgb();
+        let path = dir.join("deep.png");
+        candela_image::io::write(
+            &path,
+            &img,
+            &WriteSpec::for_path(&path, None, Some("16")).unwrap(),
+        )
+        .unwrap();
+        let f = Frame::load(&path).unwrap();
+        assert_eq!(f.levels, 65536);
+        assert_eq!(f.codes, codes);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn mutated_files_are_errors_or_frames_never_panics() {
+        let img = Image::from_data(
+            32,
+            24,
+            Channels::Rgb,
+            (0..32 * 24 * 3).map(|i| (i % 97) as f32 / 97.0).collect(),
+        )
+        .unwrap();
+        for spec in [
+            WriteSpec {
+                format: candela_image::io::Format::Jpeg,
+                ..Default::default()
+            },
+            WriteSpec {
+                format: candela_image::io::Format::Png,
+                ..Default::default()
+            },
+            WriteSpec {
+                format: candela_image::io::Format::Tiff,
+                compression: Some("uint8".into()),
+                ..Default::default()
+            },
+        ] {
+            let good = candela_image::io::encode(&img, &spec).unwrap();
+            assert!(Frame::decode(Path::new("good"), &good).is_ok());
+            let mut s = 7u64;
+            for round in 0..200 {
+                let mut bytes = good.clone();
+                for _ in 0..1 + round % 8 {
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    let i = (s >> 33) as usize % bytes.len();
+                    bytes[i] = (s >> 17) as u8;
+                }
+                if let Ok(f) = Frame::decode(Path::new("m"), &bytes) {
+                    assert_eq!(f.codes.len(), f.pixels() * 3);
+                }
+                let cut = (s >> 7) as usize % bytes.len();
+                let _ = Frame::decode(Path::new("t"), &bytes[..cut]);
+            }
+        }
+    }
+
+    #[test]
     fn hdr_files_and_garbage_are_refused() {
         let img = Image::new(4, 4, Channels::Rgb).unwrap();
         let bytes = candela_image::io::encode(&img, &WriteSpec::default()).unwrap();

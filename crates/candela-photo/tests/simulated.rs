@@ -183,3 +183,22 @@ fn flare_is_reduced() {
     assert!((psf.k / 2e-4 - 1.0).abs() < 0.5, "PSF scale {}", psf.k);
     assert!(after < before * 0.6, "flare removal: {before} -> {after}");
 }
+
+#[test]
+fn sixteen_bit_camera() {
+    let mut cam = Camera::uniform(CameraCurve::Gamma(2.2));
+    cam.bits = 16;
+    let set = simulate(&SimOptions::standard(240, 180, cam, 9));
+    let shifts = vec![(0, 0); set.frames.len()];
+    for method in [Method::MitsunagaNayar, Method::Debevec, Method::Robertson] {
+        let cal = recover(&set.frames, &shifts, method, false).unwrap();
+        let img = merge(&set.frames, &shifts, &cal.response, &cal.exposures).unwrap();
+        let rms = log_rms(img.data(), &set.truth, |_| true);
+        let err = response_error(&cal.response, &cam);
+        println!(
+            "16-bit camera {:16} response error {err:.4?} log-lum RMS {rms:.4}",
+            method.name()
+        );
+        assert!(rms < 0.06, "{method:?}: {rms}");
+    }
+}
