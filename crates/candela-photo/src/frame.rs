@@ -61,6 +61,12 @@ impl Frame {
         if !(2..=65536).contains(&levels) {
             return Err(PhotoError::input(path, format!("{levels} code levels")));
         }
+        if let Some(&c) = codes.iter().find(|&&c| c as u32 >= levels) {
+            return Err(PhotoError::input(
+                path,
+                format!("code {c} out of range for {levels} levels"),
+            ));
+        }
         Ok(Frame {
             path,
             width,
