@@ -6,7 +6,9 @@
 //!   `Σ cₙ Mⁿ` fitted to pairs of exposures `q, q+1` of the same pixels by minimising
 //!   `Σ (f(M_q) − R_q f(M_{q+1}))²` under `f(1) = 1`, with the exposure ratios `R_q`
 //!   re-estimated from the fit (`R_q = mean f(M_q)/f(M_{q+1})`) and the order chosen by
-//!   the error, as hdrgen and Photosphere do ([`mitsunaga_nayar`]).
+//!   the error, as hdrgen and Photosphere do ([`mitsunaga_nayar`]). The exponential
+//!   ambiguity of the iteration (`f^γ` fits as well as `f` with ratios `R^γ`) is removed
+//!   by keeping the bracket's total span as given.
 //! * Debevec and Malik, "Recovering high dynamic range radiance maps from photographs",
 //!   SIGGRAPH 1997: `g = ln f⁻¹` tabulated over 256 codes from
 //!   `w(Z)(g(Z) − ln E − ln Δt) = 0` plus a second-difference smoothness term `λ`
@@ -635,15 +637,11 @@ pub fn mitsunaga_nayar(
                 break;
             }
         }
-        // Remove the exponential ambiguity (f^γ with R^γ fits as well): fit
-        // ln R = γ ln R_nominal and map the curves and ratios back by 1/γ.
-        let (sxy, sxx) = ratios
-            .iter()
-            .zip(&nominal)
-            .fold((0.0, 0.0), |(a, b), (r, n)| {
-                (a + r.ln() * n.ln(), b + n.ln() * n.ln())
-            });
-        let gamma = if sxx > 0.0 { sxy / sxx } else { 1.0 };
+        // Remove the exponential ambiguity (f^γ with R^γ fits as well): keep the span
+        // of the bracket, Σ ln R, as given (individual ratios stay refined) and map the
+        // curves and ratios back by 1/γ.
+        let span = |r: &[f64]| r.iter().map(|v| v.ln()).sum::<f64>();
+        let gamma = span(&ratios) / span(&nominal);
         if gamma.is_finite() && (gamma - 1.0).abs() > 1e-6 && gamma > 0.2 {
             for c in curves.iter_mut() {
                 let table: Vec<f64> = (0..=255)

@@ -202,3 +202,46 @@ fn sixteen_bit_camera() {
         assert!(rms < 0.06, "{method:?}: {rms}");
     }
 }
+
+#[test]
+fn mitsunaga_nayar_refines_inaccurate_exposure_ratios() {
+    // Start from exposures of which the inner ones are wrong by 30 % (the span of the
+    // bracket, which fixes the exponential ambiguity, is right) and let the ratios
+    // iterate.
+    let cam = Camera::uniform(CameraCurve::Srgb);
+    let mut set = simulate(&SimOptions::standard(320, 240, cam, 13));
+    let truth_t: Vec<f64> = set.frames.iter().map(|f| f.exposure).collect();
+    let n = set.frames.len();
+    for (q, f) in set.frames.iter_mut().enumerate() {
+        if q > 0 && q + 1 < n {
+            f.exposure *= if q % 2 == 1 { 1.3 } else { 1.0 / 1.3 };
+        }
+    }
+    let shifts = vec![(0, 0); set.frames.len()];
+    let fixed = recover(&set.frames, &shifts, Method::MitsunagaNayar, false).unwrap();
+    let iterated = recover(&set.frames, &shifts, Method::MitsunagaNayar, true).unwrap();
+    let rms = |cal: &candela_photo::response::Calibration| {
+        let img = merge(&set.frames, &shifts, &cal.response, &cal.exposures).unwrap();
+        log_rms(img.data(), &set.truth, |_| true)
+    };
+    // Error of the successive ratios against the true ones, in stops.
+    let ratio_err = |e: &[f64]| {
+        e.windows(2)
+            .zip(truth_t.windows(2))
+            .map(|(a, t)| ((a[1] / a[0]) / (t[1] / t[0])).log2().abs())
+            .fold(0.0, f64::max)
+    };
+    let nominal: Vec<f64> = set.frames.iter().map(|f| f.exposure).collect();
+    let (r_fixed, r_iter) = (rms(&fixed), rms(&iterated));
+    println!(
+        "wrong ratios (up to {:.2} stops off): log-lum RMS fixed {r_fixed:.4}, iterated {r_iter:.4}; ratio error after iterating {:.3} stops",
+        ratio_err(&nominal),
+        ratio_err(&iterated.exposures)
+    );
+    assert!(
+        ratio_err(&iterated.exposures) < 0.1,
+        "{:?}",
+        iterated.exposures
+    );
+    assert!(r_iter < r_fixed && r_iter < 0.05, "{r_fixed} -> {r_iter}");
+}
