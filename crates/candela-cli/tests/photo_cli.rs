@@ -51,7 +51,7 @@ fn bracket(dir: &Path, ext: &str, shift: i32) -> (SimSet, PathBuf, Vec<PathBuf>)
     for (i, f) in set.frames.iter().enumerate() {
         let name = format!("exp{i}.{ext}");
         let path = dir.join(&name);
-        write_codes(&path, f.width, f.height, &f.codes);
+        write_codes(&path, f.width, f.height, &f.codes.to_u16());
         list.push_str(&format!("{name} {}\n", o.times[i]));
         paths.push(path);
     }

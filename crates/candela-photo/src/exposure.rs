@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::error::{PhotoError, Result};
-use crate::frame::Frame;
+use crate::frame::{Codes, Frame};
 
 /// What a file's Exif block says about its exposure.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -196,6 +196,32 @@ fn normalise(p: &Path) -> PathBuf {
     std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
+/// Sums of the codes of `a` and `b` where both lie inside their bands (lo, hi, lo, hi,
+/// exclusive), and their count, over every eighth run of 4096 codes (plenty for a
+/// consistency check).
+fn band_sums<A, B>(a: &[A], b: &[B], (la, ha, lb, hb): (u16, u16, u16, u16)) -> (u64, u64, u64)
+where
+    A: Copy + Into<u16> + Sync,
+    B: Copy + Into<u16> + Sync,
+{
+    a.par_chunks(1 << 12)
+        .zip(b.par_chunks(1 << 12))
+        .step_by(8)
+        .map(|(ca, cb)| {
+            let (mut sa, mut sb, mut n) = (0u64, 0u64, 0u64);
+            for (&x, &y) in ca.iter().zip(cb) {
+                let (x, y): (u16, u16) = (x.into(), y.into());
+                if x > la && x < ha && y > lb && y < hb {
+                    sa += x as u64;
+                    sb += y as u64;
+                    n += 1;
+                }
+            }
+            (sa, sb, n)
+        })
+        .reduce(|| (0, 0, 0), |p, q| (p.0 + q.0, p.1 + q.1, p.2 + q.2))
+}
+
 /// A longer exposure must not be clearly darker than a shorter one (by 2 % of the code
 /// range, both in the mean code of the whole frames and over the pixels that are neither
 /// black nor clipped in both): otherwise the exposure data belong to other files.
@@ -206,24 +232,13 @@ fn check_order(frames: &[Frame]) -> Result<()> {
         let (ma, mb) = (a.max_code() as f64, b.max_code() as f64);
         let band = |m: f64| ((0.02 * m) as u16, (0.98 * m).ceil() as u16);
         let ((la, ha), (lb, hb)) = (band(ma), band(mb));
-        let (sa, sb, n) = a
-            .codes
-            // Every eighth run of 4096 codes is plenty for a consistency check.
-            .par_chunks(1 << 12)
-            .zip(b.codes.par_chunks(1 << 12))
-            .step_by(8)
-            .map(|(ca, cb)| {
-                let (mut sa, mut sb, mut n) = (0u64, 0u64, 0u64);
-                for (&x, &y) in ca.iter().zip(cb) {
-                    if x > la && x < ha && y > lb && y < hb {
-                        sa += x as u64;
-                        sb += y as u64;
-                        n += 1;
-                    }
-                }
-                (sa, sb, n)
-            })
-            .reduce(|| (0, 0, 0), |p, q| (p.0 + q.0, p.1 + q.1, p.2 + q.2));
+        let bands = (la, ha, lb, hb);
+        let (sa, sb, n) = match (&a.codes, &b.codes) {
+            (Codes::Eight(x), Codes::Eight(y)) => band_sums(x, y, bands),
+            (Codes::Eight(x), Codes::Sixteen(y)) => band_sums(x, y, bands),
+            (Codes::Sixteen(x), Codes::Eight(y)) => band_sums(x, y, bands),
+            (Codes::Sixteen(x), Codes::Sixteen(y)) => band_sums(x, y, bands),
+        };
         let (sa, sb) = (sa as f64 / ma, sb as f64 / mb);
         // Both the whole frames and the pixels usable in both must say so (hand-held
         // frames are shifted, so one measure alone can flip between near-equal frames).

@@ -19,6 +19,48 @@ use rayon::prelude::*;
 use crate::error::{PhotoError, Result};
 use crate::exposure::ExifExposure;
 
+/// Camera codes at the file's depth (8-bit files keep one byte per sample: half the
+/// memory and memory traffic of the merge).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Codes {
+    /// 8-bit samples.
+    Eight(Vec<u8>),
+    /// 16-bit samples.
+    Sixteen(Vec<u16>),
+}
+
+impl Codes {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        match self {
+            Codes::Eight(v) => v.len(),
+            Codes::Sixteen(v) => v.len(),
+        }
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Sample `i`.
+    #[inline]
+    pub fn get(&self, i: usize) -> u16 {
+        match self {
+            Codes::Eight(v) => v[i] as u16,
+            Codes::Sixteen(v) => v[i],
+        }
+    }
+
+    /// All samples as 16-bit values.
+    pub fn to_u16(&self) -> Vec<u16> {
+        match self {
+            Codes::Eight(v) => v.iter().map(|&c| c as u16).collect(),
+            Codes::Sixteen(v) => v.clone(),
+        }
+    }
+}
+
 /// A decoded LDR exposure: RGB codes, interleaved, top row first.
 #[derive(Debug, Clone)]
 pub struct Frame {
@@ -31,7 +73,7 @@ pub struct Frame {
     /// Number of code values (256 for 8-bit files, 65536 for 16-bit).
     pub levels: u32,
     /// R, G, B codes per pixel.
-    pub codes: Vec<u16>,
+    pub codes: Codes,
     /// Primaries and white of the file (sRGB unless the file said otherwise).
     pub colorimetry: Colorimetry,
     /// Exposure data from the file's Exif block, when it has one.
@@ -67,6 +109,11 @@ impl Frame {
                 format!("code {c} out of range for {levels} levels"),
             ));
         }
+        let codes = if levels <= 256 {
+            Codes::Eight(codes.into_iter().map(|c| c as u8).collect())
+        } else {
+            Codes::Sixteen(codes)
+        };
         Ok(Frame {
             path,
             width,
@@ -161,26 +208,36 @@ impl Frame {
 
     /// Mean code over all channels, normalised to 0..1 (for ordering by brightness).
     pub fn mean_level(&self) -> f64 {
-        let sum: u64 = self
-            .codes
-            .par_chunks(1 << 16)
-            .map(|c| c.iter().map(|&v| v as u64).sum::<u64>())
-            .sum();
+        fn sum<T: Copy + Into<u64> + Sync>(v: &[T]) -> u64 {
+            v.par_chunks(1 << 16)
+                .map(|c| c.iter().map(|&v| v.into()).sum::<u64>())
+                .sum()
+        }
+        let sum = match &self.codes {
+            Codes::Eight(v) => sum(v),
+            Codes::Sixteen(v) => sum(v),
+        };
         sum as f64 / self.codes.len().max(1) as f64 / self.max_code() as f64
     }
 
     /// 8-bit grey per pixel, (54 R + 183 G + 19 B) / 256 as Ward's alignment uses.
     pub fn grey8(&self) -> Vec<u8> {
-        let shift = if self.levels > 256 { 8 } else { 0 };
-        self.codes
-            .par_chunks_exact(3)
-            .map(|p| {
-                let r = (p[0] >> shift) as u32;
-                let g = (p[1] >> shift) as u32;
-                let b = (p[2] >> shift) as u32;
-                ((54 * r + 183 * g + 19 * b) >> 8) as u8
-            })
-            .collect()
+        fn grey<T: Copy + Into<u32> + Sync>(v: &[T], shift: u32) -> Vec<u8> {
+            v.par_chunks_exact(3)
+                .map(|p| {
+                    let (r, g, b) = (
+                        p[0].into() >> shift,
+                        p[1].into() >> shift,
+                        p[2].into() >> shift,
+                    );
+                    ((54 * r + 183 * g + 19 * b) >> 8) as u8
+                })
+                .collect()
+        }
+        match &self.codes {
+            Codes::Eight(v) => grey(v, 0),
+            Codes::Sixteen(v) => grey(v, 8),
+        }
     }
 }
 
@@ -192,10 +249,7 @@ pub fn load_all(paths: &[PathBuf]) -> Result<Vec<Frame>> {
 
 /// Decode a PNG or JPEG to RGB codes: (codes, width, height, levels). Sizes are checked
 /// before the decoder allocates, and a decoder panic on hostile data becomes an error.
-fn decode_ldr(
-    bytes: &[u8],
-    png: bool,
-) -> std::result::Result<(Vec<u16>, u32, u32, u32), ImageError> {
+fn decode_ldr(bytes: &[u8], png: bool) -> std::result::Result<(Codes, u32, u32, u32), ImageError> {
     use image::{DynamicImage, ImageFormat};
     use std::io::Cursor;
     let (format, name) = if png {
@@ -214,7 +268,7 @@ fn decode_ldr(
         };
         ImageError::new(kind, format!("{name} {what}: {text}"), Position::None)
     };
-    let run = || -> std::result::Result<(Vec<u16>, u32, u32, u32), ImageError> {
+    let run = || -> std::result::Result<(Codes, u32, u32, u32), ImageError> {
         let (w, h) = image::io::Reader::with_format(Cursor::new(bytes), format)
             .into_dimensions()
             .map_err(|e| wrap(e, "header"))?;
@@ -228,44 +282,49 @@ fn decode_ldr(
         let decoded = reader.decode().map_err(|e| wrap(e, "data"))?;
         let (codes, levels) = match decoded {
             DynamicImage::ImageLuma8(b) => (
-                b.as_raw()
-                    .par_iter()
-                    .flat_map_iter(|&v| [v as u16; 3])
-                    .collect(),
+                Codes::Eight(b.as_raw().par_iter().flat_map_iter(|&v| [v; 3]).collect()),
                 256,
             ),
             DynamicImage::ImageLumaA8(b) => (
-                b.as_raw()
-                    .par_chunks_exact(2)
-                    .flat_map_iter(|p| [p[0] as u16; 3])
-                    .collect(),
+                Codes::Eight(
+                    b.as_raw()
+                        .par_chunks_exact(2)
+                        .flat_map_iter(|p| [p[0]; 3])
+                        .collect(),
+                ),
                 256,
             ),
-            DynamicImage::ImageRgb8(b) => (b.as_raw().par_iter().map(|&v| v as u16).collect(), 256),
+            DynamicImage::ImageRgb8(b) => (Codes::Eight(b.into_raw()), 256),
             DynamicImage::ImageRgba8(b) => (
-                b.as_raw()
-                    .par_chunks_exact(4)
-                    .flat_map_iter(|p| [p[0] as u16, p[1] as u16, p[2] as u16])
-                    .collect(),
+                Codes::Eight(
+                    b.as_raw()
+                        .par_chunks_exact(4)
+                        .flat_map_iter(|p| [p[0], p[1], p[2]])
+                        .collect(),
+                ),
                 256,
             ),
             DynamicImage::ImageLuma16(b) => (
-                b.as_raw().par_iter().flat_map_iter(|&v| [v; 3]).collect(),
+                Codes::Sixteen(b.as_raw().par_iter().flat_map_iter(|&v| [v; 3]).collect()),
                 65536,
             ),
             DynamicImage::ImageLumaA16(b) => (
-                b.as_raw()
-                    .par_chunks_exact(2)
-                    .flat_map_iter(|p| [p[0]; 3])
-                    .collect(),
+                Codes::Sixteen(
+                    b.as_raw()
+                        .par_chunks_exact(2)
+                        .flat_map_iter(|p| [p[0]; 3])
+                        .collect(),
+                ),
                 65536,
             ),
-            DynamicImage::ImageRgb16(b) => (b.into_raw(), 65536),
+            DynamicImage::ImageRgb16(b) => (Codes::Sixteen(b.into_raw()), 65536),
             DynamicImage::ImageRgba16(b) => (
-                b.as_raw()
-                    .par_chunks_exact(4)
-                    .flat_map_iter(|p| [p[0], p[1], p[2]])
-                    .collect(),
+                Codes::Sixteen(
+                    b.as_raw()
+                        .par_chunks_exact(4)
+                        .flat_map_iter(|p| [p[0], p[1], p[2]])
+                        .collect(),
+                ),
                 65536,
             ),
             other => {
@@ -288,18 +347,23 @@ fn decode_ldr(
 }
 
 /// Integer codes of an integer TIFF read as values over the maximum code.
-fn codes_of(image: &Image, levels: u32) -> Vec<u16> {
+fn codes_of(image: &Image, levels: u32) -> Codes {
     let max = (levels - 1) as f32;
     let c = image.channels().count();
     let grey = image.channels() == Channels::Y;
-    image
+    let codes: Vec<u16> = image
         .data()
         .par_chunks_exact(c)
         .flat_map_iter(|p| {
             let rgb = if grey { [p[0]; 3] } else { [p[0], p[1], p[2]] };
             rgb.map(|v| (v * max).round().clamp(0.0, max) as u16)
         })
-        .collect()
+        .collect();
+    if levels <= 256 {
+        Codes::Eight(codes.into_iter().map(|c| c as u8).collect())
+    } else {
+        Codes::Sixteen(codes)
+    }
 }
 
 #[cfg(test)]
@@ -330,7 +394,7 @@ mod tests {
         .unwrap();
         let f = Frame::load(&path).unwrap();
         assert_eq!(f.levels, 256);
-        for (i, p) in f.codes.chunks_exact(3).enumerate() {
+        for (i, p) in f.codes.to_u16().chunks_exact(3).enumerate() {
             assert_eq!(p, &[i as u16; 3]);
         }
         std::fs::remove_dir_all(&dir).ok();
@@ -358,7 +422,7 @@ mod tests {
         .unwrap();
         let f = Frame::load(&path).unwrap();
         assert_eq!(f.levels, 65536);
-        assert_eq!(f.codes, codes);
+        assert_eq!(f.codes, Codes::Sixteen(codes));
         std::fs::remove_dir_all(&dir).ok();
     }
 

@@ -75,7 +75,7 @@ pub fn deghost(
                         let Some(i) = view.index(q, x, y as i64) else {
                             continue;
                         };
-                        let code = frames[q].codes[i + c] as usize;
+                        let code = frames[q].codes.get(i + c) as usize;
                         let wt = tables.weight[c][code] as f64 * exposures[q] * exposures[q];
                         let lin = tables.lin[c][code] as f64;
                         if wt <= 0.0 || lin <= 0.0 {
@@ -121,7 +121,7 @@ pub fn deghost(
         let (x, y) = ((p as i64) % w, (p as i64) / w);
         for q in 0..nf {
             if let Some(i) = view.index(q, x, y) {
-                if (0..3).all(|c| tables.weight[c][frames[q].codes[i + c] as usize] > 0.0) {
+                if (0..3).all(|c| tables.weight[c][frames[q].codes.get(i + c) as usize] > 0.0) {
                     good[(l as usize - 1) * nf + q] += 1;
                 }
             }
@@ -151,7 +151,7 @@ pub fn deghost(
             continue;
         };
         for c in 0..3 {
-            let code = frames[q].codes[i + c] as usize;
+            let code = frames[q].codes.get(i + c) as usize;
             // A clipped code keeps the merged value when that is brighter.
             let v = tables.lin[c][code] as f64 / exposures[q];
             if code >= max && (data[p * 3 + c] as f64) > v {

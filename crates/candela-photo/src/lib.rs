@@ -35,5 +35,5 @@ pub mod response;
 pub mod simulate;
 
 pub use error::{PhotoError, Result};
-pub use frame::Frame;
+pub use frame::{Codes, Frame};
 pub use response::{Curve, Response};

@@ -21,7 +21,7 @@ use candela_image::{Channels, Image};
 use rayon::prelude::*;
 
 use crate::error::{PhotoError, Result};
-use crate::frame::Frame;
+use crate::frame::{Codes, Frame};
 use crate::response::Response;
 
 /// Photon-noise coefficient `a` of the merge weights (variance per unit of normalised
@@ -90,6 +90,42 @@ impl View<'_> {
     }
 }
 
+/// One row's running sums and fallbacks (slices of the same length, 3 per pixel).
+struct Accumulators<'a> {
+    num: &'a mut [f32],
+    den: &'a mut [f32],
+    clipped: &'a mut [u16],
+    dark: &'a mut [(u16, u16)],
+}
+
+/// Add one frame's row of codes `src` (exposure `t`, index `q`) to the sums.
+#[inline]
+fn accumulate<T: Copy + Into<u16>>(
+    src: &[T],
+    acc: Accumulators<'_>,
+    tables: &Tables,
+    t: f32,
+    q: u16,
+    max: u16,
+) {
+    for (j, &code) in src.iter().enumerate() {
+        let code: u16 = code.into();
+        let c = j % 3;
+        let wt = tables.weight[c][code as usize];
+        if wt > 0.0 {
+            let wt_t = wt * t;
+            acc.num[j] += wt_t * tables.lin[c][code as usize];
+            acc.den[j] += wt_t * t;
+        } else if code >= max / 2 {
+            if acc.clipped[j] == u16::MAX {
+                acc.clipped[j] = q;
+            }
+        } else {
+            acc.dark[j] = (q, code);
+        }
+    }
+}
+
 /// Merge aligned frames (sorted darkest first) with `response`; `exposures` are the
 /// relative exposures to use (the frames' own, or a calibration's refined ones).
 /// The result is linear RGB in the frames' colorimetry, relative units (value 1 is the
@@ -143,23 +179,21 @@ pub fn merge(
                     continue;
                 }
                 let start = ((sy * w + x0 - dx) * 3) as usize;
-                let src = &f.codes[start..start + ((x1 - x0) * 3) as usize];
+                let len = ((x1 - x0) * 3) as usize;
                 let o0 = (x0 * 3) as usize;
+                let acc = Accumulators {
+                    num: &mut num[o0..o0 + len],
+                    den: &mut den[o0..o0 + len],
+                    clipped: &mut clipped[o0..o0 + len],
+                    dark: &mut dark[o0..o0 + len],
+                };
                 let t = exposures[q] as f32;
-                for (j, &code) in src.iter().enumerate() {
-                    let o = o0 + j;
-                    let c = j % 3;
-                    let wt = tables.weight[c][code as usize];
-                    if wt > 0.0 {
-                        let wt_t = wt * t;
-                        num[o] += wt_t * tables.lin[c][code as usize];
-                        den[o] += wt_t * t;
-                    } else if code >= max / 2 {
-                        if clipped[o] == none {
-                            clipped[o] = q as u16;
-                        }
-                    } else {
-                        dark[o] = (q as u16, code);
+                match &f.codes {
+                    Codes::Eight(c) => {
+                        accumulate(&c[start..start + len], acc, &tables, t, q as u16, max)
+                    }
+                    Codes::Sixteen(c) => {
+                        accumulate(&c[start..start + len], acc, &tables, t, q as u16, max)
                     }
                 }
             }

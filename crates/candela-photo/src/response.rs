@@ -338,7 +338,7 @@ pub fn select_samples(frames: &[Frame], shifts: &[(i32, i32)], count: usize) -> 
     let code_at = |q: usize, x: i64, y: i64, c: usize| -> u16 {
         let f = &frames[q];
         let (sx, sy) = (x - shifts[q].0 as i64, y - shifts[q].1 as i64);
-        f.codes[((sy * w + sx) * 3) as usize + c]
+        f.codes.get(((sy * w + sx) * 3) as usize + c)
     };
     // (contrast, log irradiance estimate, x, y)
     let mut cands: Vec<(f32, f32, u32, u32)> = ys
