@@ -121,6 +121,15 @@ pub fn prepare(frames: &mut [Frame], source: &Source) -> Result<()> {
     }
     let (w, h) = (frames[0].width, frames[0].height);
     for f in frames.iter() {
+        if f.levels != frames[0].levels {
+            return Err(PhotoError::Set(format!(
+                "{} has {}-bit codes but {} has {}-bit: all exposures must have the same depth",
+                f.path.display(),
+                if f.levels > 256 { 16 } else { 8 },
+                frames[0].path.display(),
+                if frames[0].levels > 256 { 16 } else { 8 }
+            )));
+        }
         if (f.width, f.height) != (w, h) {
             return Err(PhotoError::Set(format!(
                 "{} is {} x {} but {} is {w} x {h}: all exposures must have the same size",

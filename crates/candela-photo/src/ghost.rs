@@ -60,6 +60,18 @@ pub fn deghost(
     exposures: &[f64],
     opts: &GhostOptions,
 ) -> Result<GhostReport> {
+    if frames.is_empty()
+        || shifts.len() != frames.len()
+        || exposures.len() != frames.len()
+        || frames.iter().any(|f| f.levels != frames[0].levels)
+        || merged.width() != frames[0].width
+        || merged.height() != frames[0].height
+        || merged.channels() != candela_image::Channels::Rgb
+    {
+        return Err(crate::error::PhotoError::Set(
+            "deghosting needs the merged RGB image and its frames (same size and depth)".into(),
+        ));
+    }
     let tables = Tables::new(response, frames[0].levels);
     let (w, h) = (frames[0].width as i64, frames[0].height as i64);
     let view = View { shifts, w, h };
