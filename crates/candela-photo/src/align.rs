@@ -148,14 +148,15 @@ fn bitmaps(l: &Level, noise: u8, p: f64) -> Bitmaps {
         .for_each(|(y, (t, e))| {
             let row = &l.grey[y * l.w..(y + 1) * l.w];
             for (k, chunk) in row.chunks(64).enumerate() {
-                let (mut tw, mut ew) = (0u64, 0u64);
+                // 0/1 bytes first (vectorised), then eight at a time into bits.
+                let (mut tb8, mut eb8) = ([0u8; 64], [0u8; 64]);
                 for (i, &v) in chunk.iter().enumerate() {
                     let v = v as i32;
-                    tw |= ((v > median) as u64) << i;
-                    ew |= (((v - median).abs() > noise as i32) as u64) << i;
+                    tb8[i] = (v > median) as u8;
+                    eb8[i] = ((v - median).abs() > noise as i32) as u8;
                 }
-                t[k] = tw;
-                e[k] = ew;
+                t[k] = pack64(&tb8);
+                e[k] = pack64(&eb8);
             }
         });
     Bitmaps {
@@ -165,6 +166,20 @@ fn bitmaps(l: &Level, noise: u8, p: f64) -> Bitmaps {
         tb,
         eb,
     }
+}
+
+/// Sixty-four 0/1 bytes to the bits of a word (byte i to bit i): eight bytes at a time
+/// by one multiplication that gathers each byte's low bit into the top byte.
+#[inline]
+fn pack64(bytes: &[u8; 64]) -> u64 {
+    let mut w = 0u64;
+    for g in 0..8 {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&bytes[8 * g..8 * g + 8]);
+        let packed = u64::from_le_bytes(b).wrapping_mul(0x0102_0408_1020_4080) >> 56;
+        w |= packed << (8 * g);
+    }
+    w
 }
 
 /// Word `k` of a packed row shifted so that bit x holds the row's bit x − s.
