@@ -197,9 +197,6 @@ pub fn merge(a: MergeArgs) -> Result<()> {
             (cal.response, cal.exposures)
         }
     };
-    if let Some(p) = &a.save_response {
-        resp.save(p)?;
-    }
     progress.inc(1);
     progress.set_message("merging");
     let mut img = candela_photo::merge::merge(&frames, &shifts, &resp, &exposures)?;
@@ -261,6 +258,10 @@ pub fn merge(a: MergeArgs) -> Result<()> {
     progress.set_message("writing");
     io::write(&a.output, &img, &spec)
         .with_context(|| format!("cannot write {}", a.output.display()))?;
+    // Only after the image: a failed merge leaves no files behind.
+    if let Some(p) = &a.save_response {
+        resp.save(p)?;
+    }
     progress.finish_and_clear();
     eprintln!(
         "merged {} exposures ({} .. {} s) into {} ({} x {}, response {}{})",
