@@ -9,6 +9,7 @@ mod demo;
 mod falsecolor_cmd;
 mod image_cmds;
 mod tonemap_cmds;
+mod photo_cmds;
 
 use clap::{Parser, Subcommand};
 
@@ -37,6 +38,10 @@ enum Command {
     Tonemap(tonemap_cmds::TonemapArgs),
     /// Show luminance (or illuminance) as a perceptual colour map with a legend.
     Falsecolor(falsecolor_cmd::FalsecolorArgs),
+    /// Merge bracketed LDR exposures into one HDR image (align, response, deghost, deflare).
+    Merge(photo_cmds::MergeArgs),
+    /// Recover a camera response curve from bracketed exposures and save it as .rsp.
+    Response(photo_cmds::ResponseArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -64,6 +69,8 @@ fn main() {
         },
         Command::Tonemap(args) => tonemap_cmds::run(args),
         Command::Falsecolor(args) => falsecolor_cmd::run(args),
+        Command::Merge(args) => photo_cmds::merge(args),
+        Command::Response(args) => photo_cmds::response(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");
