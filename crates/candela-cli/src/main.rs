@@ -8,8 +8,8 @@ mod color;
 mod demo;
 mod falsecolor_cmd;
 mod image_cmds;
-mod tonemap_cmds;
 mod photo_cmds;
+mod tonemap_cmds;
 
 use clap::{Parser, Subcommand};
 
