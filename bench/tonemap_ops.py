@@ -151,11 +151,11 @@ def main():
             lmaes.append(np.abs(luma(A) - luma(B)).mean())
             p99s.append(np.percentile(d, 99))
             if a.keep:
-                import imageio.v3 as iio
+                from PIL import Image
                 k = Path(a.keep)
                 k.mkdir(parents=True, exist_ok=True)
                 side = np.concatenate([A, B], axis=1).astype(np.uint8)
-                iio.imwrite(k / f"{s}-{case:02d}-{op}.png", side)
+                Image.fromarray(side).save(k / f"{s}-{case:02d}-{op}.png", optimize=True)
         n = len(pics)
         row = {
             "label": label,
