@@ -1,31 +1,15 @@
 //! End-to-end runs of `candela merge` and `candela response` on simulated brackets
 //! written as PNG and JPEG files, and on bad input.
 
+mod common;
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use candela_color::Transfer;
 use candela_image::io::{self, WriteSpec};
 use candela_image::{Channels, Colorimetry, Image};
 use candela_photo::simulate::{log_rms, simulate, Camera, CameraCurve, SimOptions, SimSet};
-
-fn candela(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_candela"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("candela-photo-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
 
 /// Write 8-bit codes as an sRGB-tagged file whose stored codes are exactly `codes`.
 fn write_codes(path: &Path, w: u32, h: u32, codes: &[u16]) {

@@ -1,28 +1,12 @@
 //! End-to-end runs of `candela tonemap` (histogram operator) and `candela falsecolor`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
+
+use std::path::Path;
 
 use candela_image::radiance::{self, WriteOptions};
 use candela_image::{io, Channels, Image};
-
-fn candela(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_candela"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("candela-tonemap-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
 
 /// A window-office-like picture: dim interior, bright window, one lamp.
 fn write_scene(path: &Path) {

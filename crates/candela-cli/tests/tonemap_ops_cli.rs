@@ -1,29 +1,13 @@
 //! End-to-end runs of `candela tonemap --op <classic operator>` on a small generated
 //! HDR picture, written to PNG.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
+
+use std::path::Path;
 
 use candela_image::io::{self, WriteSpec};
 use candela_image::{Channels, Image};
-
-fn candela(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_candela"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("candela-tmo-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
 
 /// A 48x32 picture over five decades: a ramp, a dark corner and a bright lamp.
 fn write_scene(path: &Path) {
