@@ -8,6 +8,7 @@ mod color;
 mod demo;
 mod falsecolor_cmd;
 mod image_cmds;
+mod mgf_cmds;
 mod photo_cmds;
 mod tonemap_cmds;
 
@@ -42,6 +43,9 @@ enum Command {
     Merge(photo_cmds::MergeArgs),
     /// Recover a camera response curve from bracketed exposures and save it as .rsp.
     Response(photo_cmds::ResponseArgs),
+    /// MGF scene files: statistics, filtering to entity subsets (mgfilt).
+    #[command(subcommand)]
+    Mgf(mgf_cmds::MgfCommand),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -71,6 +75,7 @@ fn main() {
         Command::Falsecolor(args) => falsecolor_cmd::run(args),
         Command::Merge(args) => photo_cmds::merge(args),
         Command::Response(args) => photo_cmds::response(args),
+        Command::Mgf(cmd) => mgf_cmds::run(cmd),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

@@ -374,7 +374,9 @@ impl State {
         if args[0] == "p" {
             v.p = x;
         } else {
-            v.n = x;
+            // normals are kept unit length (`c_hvertex` normalises them)
+            let l = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+            v.n = if l > 0.0 { x.map(|c| c / l) } else { x };
         }
         v.clock = clock;
         Ok(())
