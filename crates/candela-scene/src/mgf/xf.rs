@@ -121,7 +121,7 @@ pub struct XfSpec {
     pub dims: Vec<usize>,
 }
 
-/// Largest `-i`/`-a` count we accept (the C library has no bound but loops that long are a
+/// Largest `-i`/`-a` count (and product of `-a` counts) we accept (the C library has no bound but loops that long are a
 /// denial of service).
 pub const MAX_REPEAT: i64 = 1_000_000;
 
@@ -200,6 +200,9 @@ impl XfSpec {
                 let last = segments.last_mut().expect("one segment");
                 last.1 = x.after(&last.1);
             }
+        }
+        if dims.iter().map(|&n| n as i64).product::<i64>() > MAX_REPEAT {
+            return Err(ErrorKind::IllegalValue);
         }
         Ok(XfSpec { segments, dims })
     }
