@@ -181,7 +181,7 @@ impl<T: Clone + Default> Table<T> {
             if !self.named.contains_key(args[1]) {
                 return Err(ErrorKind::Undefined);
             }
-            self.current = Some(args[1].to_string());
+            self.set_current(args[1]);
             return Ok(());
         }
         if args[2] != "=" {
@@ -195,10 +195,22 @@ impl<T: Clone + Default> Table<T> {
         } else {
             T::default()
         };
-        let slot = self.named.entry(args[1].to_string()).or_default();
-        reset(slot, &template);
-        self.current = Some(args[1].to_string());
+        match self.named.get_mut(args[1]) {
+            Some(slot) => reset(slot, &template),
+            None => {
+                let mut slot = T::default();
+                reset(&mut slot, &template);
+                self.named.insert(args[1].to_string(), slot);
+            }
+        }
+        self.set_current(args[1]);
         Ok(())
+    }
+
+    fn set_current(&mut self, name: &str) {
+        if self.current.as_deref() != Some(name) {
+            self.current = Some(name.to_string());
+        }
     }
 }
 

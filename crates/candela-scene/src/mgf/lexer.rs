@@ -157,17 +157,44 @@ pub fn fmt_g12(x: f64) -> String {
             format!("{x}")
         };
     }
+    // one exact formatting to 12 significant digits, then the `%g` layout by hand
     let sci = format!("{:.11e}", x);
     let (mant, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
     let exp: i32 = exp.parse().unwrap_or(0);
-    if !(-5..12).contains(&exp) {
-        let m = trim_zeros(mant);
-        let sign = if exp < 0 { '-' } else { '+' };
-        format!("{m}e{sign}{:02}", exp.abs())
-    } else {
-        let decimals = (11 - exp).max(0) as usize;
-        trim_zeros(&format!("{:.*}", decimals, x)).to_string()
+    let (neg, mant) = match mant.strip_prefix('-') {
+        Some(m) => (true, m),
+        None => (false, mant),
+    };
+    let mut out = String::with_capacity(20);
+    if neg {
+        out.push('-');
     }
+    if !(-5..12).contains(&exp) {
+        out.push_str(trim_zeros(mant));
+        out.push('e');
+        out.push(if exp < 0 { '-' } else { '+' });
+        if exp.abs() < 10 {
+            out.push('0');
+        }
+        out.push_str(&exp.abs().to_string());
+        return out;
+    }
+    let digits: Vec<u8> = mant.bytes().filter(|b| b.is_ascii_digit()).collect();
+    let mut body = String::with_capacity(24);
+    if exp >= 0 {
+        let e = exp as usize;
+        body.push_str(std::str::from_utf8(&digits[..=e]).unwrap_or("0"));
+        body.push('.');
+        body.push_str(std::str::from_utf8(&digits[e + 1..]).unwrap_or(""));
+    } else {
+        body.push_str("0.");
+        for _ in 0..(-exp - 1) {
+            body.push('0');
+        }
+        body.push_str(std::str::from_utf8(&digits).unwrap_or(""));
+    }
+    out.push_str(trim_zeros(&body));
+    out
 }
 
 fn trim_zeros(s: &str) -> &str {
@@ -220,6 +247,11 @@ mod tests {
         assert_eq!(fmt_g12(1e-7), "1e-07");
         assert_eq!(fmt_g12(123456.0), "123456");
         assert_eq!(fmt_g12(6.123233995736766e-17), "6.12323399574e-17");
+        assert_eq!(fmt_g12(-0.000123456789012345), "-0.000123456789012");
+        assert_eq!(fmt_g12(99999999999.9), "99999999999.9");
+        assert_eq!(fmt_g12(1e12), "1e+12");
+        assert_eq!(fmt_g12(0.951056516295), "0.951056516295");
+        assert_eq!(fmt_g12(-1.5e100), "-1.5e+100");
     }
 
     #[test]
