@@ -43,8 +43,8 @@ pub struct StatsArgs {
 pub struct FilterArgs {
     /// A version (`1`, `1.1`, `2`) or a comma list of entities to keep.
     pub keep: String,
-    /// MGF files (standard input is not read).
-    #[arg(required = true)]
+    /// MGF files; standard input when none is given (read whole: `xf -a` arrays re-read
+    /// their body, which needs a seekable input).
     pub files: Vec<PathBuf>,
     #[command(flatten)]
     pub flags: ParseFlags,
@@ -119,8 +119,22 @@ fn filter(a: FilterArgs) -> Result<()> {
     let w = Writer::new(std::io::BufWriter::new(stdout.lock()), keep);
     let mut p = Parser::new(w);
     setup(&mut p, &a.flags)?;
+    if a.files.is_empty() {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut text)
+            .context("reading MGF from standard input")?;
+        p.load_str("<stdin>", &text)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
     for f in &a.files {
+        let before = p.nunknown;
         p.load(f).map_err(|e| anyhow::anyhow!("{e}"))?;
+        if p.nunknown > before {
+            let n = p.nunknown - before;
+            p.handler
+                .comment(&format!("{}: {n} unknown entities", f.display()))
+                .context("writing MGF to standard output")?;
+        }
     }
     p.handler
         .finish()

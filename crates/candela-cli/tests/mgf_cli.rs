@@ -38,6 +38,16 @@ fn stats_and_filter() {
     let out = candela(&["mgf", "filter", "2", p(&f)]);
     let s = String::from_utf8(out.stdout).unwrap();
     assert!(s.contains("sph c .5") && s.contains("xf -t 0 0 2"), "{s}");
+    // includes are expanded, unknown entities noted
+    let top = d.join("top.mgf");
+    std::fs::write(&top, "i scene.mgf -t 1 0 0\nfoo bar\n").unwrap();
+    let out = candela(&["mgf", "filter", "2", p(&top)]);
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        s.starts_with("xf -t 1 0 0\n") && s.contains("sph c .5"),
+        "{s}"
+    );
+    assert!(s.contains("top.mgf: 1 unknown entities"), "{s}");
 }
 
 #[test]

@@ -56,6 +56,11 @@ impl<W: Write> Writer<W> {
         }
     }
 
+    /// Writes a comment line.
+    pub fn comment(&mut self, text: &str) -> std::io::Result<()> {
+        writeln!(self.out, "# {text}")
+    }
+
     /// The output, flushed.
     pub fn finish(mut self) -> std::io::Result<W> {
         self.out.flush()?;
@@ -147,7 +152,8 @@ impl<W: Write> Writer<W> {
 
 impl<W: Write> Handler for Writer<W> {
     fn supports(&self, e: Entity) -> bool {
-        self.keep[e.index()]
+        // includes are always expanded, as mgfilt does: the output stands on its own
+        e != Entity::Include && self.keep[e.index()]
     }
 
     fn entity(&mut self, st: &State, e: Entity, args: &[&str]) -> Result<(), MgfError> {
