@@ -109,7 +109,38 @@ impl Entity {
 
     /// The entity for a keyword.
     pub fn from_name(s: &str) -> Option<Entity> {
-        ALL.iter().copied().find(|e| e.name() == s)
+        Some(match s.as_bytes() {
+            b"#" => Entity::Comment,
+            b"c" => Entity::Color,
+            b"cct" => Entity::Cct,
+            b"cone" => Entity::Cone,
+            b"cmix" => Entity::Cmix,
+            b"cspec" => Entity::Cspec,
+            b"cxy" => Entity::Cxy,
+            b"cyl" => Entity::Cyl,
+            b"ed" => Entity::Ed,
+            b"f" => Entity::Face,
+            b"i" => Entity::Include,
+            b"ies" => Entity::Ies,
+            b"ir" => Entity::Ir,
+            b"m" => Entity::Material,
+            b"n" => Entity::Normal,
+            b"o" => Entity::Object,
+            b"p" => Entity::Point,
+            b"prism" => Entity::Prism,
+            b"rd" => Entity::Rd,
+            b"ring" => Entity::Ring,
+            b"rs" => Entity::Rs,
+            b"sides" => Entity::Sides,
+            b"sph" => Entity::Sph,
+            b"td" => Entity::Td,
+            b"torus" => Entity::Torus,
+            b"ts" => Entity::Ts,
+            b"v" => Entity::Vertex,
+            b"xf" => Entity::Xf,
+            b"fh" => Entity::FaceHoles,
+            _ => return None,
+        })
     }
 
     /// Index into per-entity tables.
@@ -131,5 +162,18 @@ impl Entity {
                 | Entity::Prism
                 | Entity::Ies
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for e in ALL {
+            assert_eq!(Entity::from_name(e.name()), Some(e));
+        }
+        assert_eq!(Entity::from_name("fx"), None);
     }
 }

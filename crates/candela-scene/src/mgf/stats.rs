@@ -85,12 +85,12 @@ impl Handler for Stats {
         }
         self.faces += 1;
         self.face_vertices += pts.len() as u64;
-        let name = st
-            .materials
-            .current_name()
-            .unwrap_or("(unnamed)")
-            .to_string();
-        let ms = self.materials.entry(name).or_default();
+        let name = st.materials.current_name().unwrap_or("(unnamed)");
+        if !self.materials.contains_key(name) {
+            self.materials
+                .insert(name.to_string(), MaterialStats::default());
+        }
+        let ms = self.materials.get_mut(name).expect("inserted above");
         ms.faces += 1;
         ms.area += area;
         ms.ed = m.ed;
