@@ -381,9 +381,15 @@ impl State {
         for k in 0..3 {
             x[k] = flt(args[k + 1])?;
         }
+        self.set_vertex_value(args[0] == "p", x);
+        Ok(())
+    }
+
+    /// Sets the point (`point` true) or the normal of the current vertex, as `p`/`n` do.
+    pub fn set_vertex_value(&mut self, point: bool, x: [f64; 3]) {
         let clock = self.tick();
         let v = self.vertices.get_mut();
-        if args[0] == "p" {
+        if point {
             v.p = x;
         } else {
             // normals are kept unit length (`c_hvertex` normalises them)
@@ -391,7 +397,6 @@ impl State {
             v.n = if l > 0.0 { x.map(|c| c / l) } else { x };
         }
         v.clock = clock;
-        Ok(())
     }
 
     /// `o`.

@@ -166,9 +166,20 @@ fn d(p: &mut Parser<impl Handler>, v: &[&str]) -> Result<()> {
     p.dispatch(v)
 }
 
+/// A `p` or `n` of a reduction: as text when the handler takes it, else straight into the
+/// vertex context (skipping the `%.12g` round trip, which dominated the reduction time).
 fn point(p: &mut Parser<impl Handler>, kw: &str, x: [f64; 3]) -> Result<()> {
-    let (a, b, c) = (g(x[0]), g(x[1]), g(x[2]));
-    p.dispatch(&[kw, &a, &b, &c])
+    let e = if kw == "p" {
+        Entity::Point
+    } else {
+        Entity::Normal
+    };
+    if p.handler.supports(e) {
+        let (a, b, c) = (g(x[0]), g(x[1]), g(x[2]));
+        return p.dispatch(&[kw, &a, &b, &c]);
+    }
+    p.state.set_vertex_value(e == Entity::Point, x);
+    Ok(())
 }
 
 fn sph_args<H: Handler>(

@@ -153,7 +153,9 @@ impl<W: Write> Writer<W> {
 impl<W: Write> Handler for Writer<W> {
     fn supports(&self, e: Entity) -> bool {
         // includes are always expanded, as mgfilt does: the output stands on its own
-        e != Entity::Include && self.keep[e.index()]
+        // (when transforms are applied, vertices are written from their contexts instead)
+        let vertex = matches!(e, Entity::Vertex | Entity::Point | Entity::Normal);
+        e != Entity::Include && self.keep[e.index()] && !(vertex && self.apply_xf)
     }
 
     fn entity(&mut self, st: &State, e: Entity, args: &[&str]) -> Result<(), MgfError> {
