@@ -170,3 +170,44 @@ def test_passthrough_with_xf_matches_mgfilt(candela_bin, radiance_bin, tmp_path)
     path = tmp_path / "x.mgf"
     path.write_text(CASES["xf_nested"])
     assert compare(candela_bin, radiance_bin, path, ours_keep="f,v,p,xf") > 0
+
+
+COLORS = (
+    "c r =\n\tcxy .6 .3\nc g =\n\tcxy .3 .6\nc mx =\n\tcmix 1 r 2 g\n"
+    "c s =\n\tcspec 400 700 1 2 3 4 5 4 3\nc w =\n\tcct 5000\nc t =\n\tcct 2700\n"
+    "c m2 =\n\tcmix 1 s 2 w\nc m3 =\n\tcmix .3 t .7 s\n"
+)
+
+
+def chromaticities(text):
+    out = {}
+    name = None
+    for line in text.splitlines():
+        t = line.split()
+        if t[:1] == ["c"] and len(t) >= 2:
+            name = t[1]
+        elif t[:1] == ["cxy"]:
+            out[name] = (float(t[1]), float(t[2]))
+    return out
+
+
+def test_colors_reduce_to_cxy_like_mgfilt(candela_bin, radiance_bin, tmp_path):
+    """cct, cspec and cmix (of xy colours, of spectral colours) reduced to cxy: xy within
+    1e-4 plus the 4-decimal rounding both sides print."""
+    path = tmp_path / "colors.mgf"
+    path.write_text(COLORS)
+    ref = chromaticities(run([radiance_bin / "mgfilt", "c,cxy", path]))
+    got = chromaticities(run([candela_bin, "mgf", "filter", "c,cxy", path]))
+    assert set(got) == set(ref) == {"r", "g", "mx", "s", "w", "t", "m2", "m3"}
+    for k in ref:
+        assert abs(got[k][0] - ref[k][0]) <= 1.5e-4 and abs(got[k][1] - ref[k][1]) <= 1.5e-4, (k, got[k], ref[k])
+
+
+@pytest.mark.xfail(reason="cmix of an xy-defined with a spectral colour: candela-color's spectrum "
+                          "for an xy colour is not the parser library's (c_ccvt) one", strict=True)
+def test_cmix_of_xy_and_spectral_like_mgfilt(candela_bin, radiance_bin, tmp_path):
+    path = tmp_path / "mixed.mgf"
+    path.write_text("c r =\n\tcxy .6 .3\nc s =\n\tcspec 400 700 1 2 3 4 5 4 3\nc m =\n\tcmix 1 r 2 s\n")
+    ref = chromaticities(run([radiance_bin / "mgfilt", "c,cxy", path]))["m"]
+    got = chromaticities(run([candela_bin, "mgf", "filter", "c,cxy", path]))["m"]
+    assert abs(got[0] - ref[0]) <= 1.5e-4 and abs(got[1] - ref[1]) <= 1.5e-4, (got, ref)
