@@ -2,6 +2,7 @@
 //! does, `stats` summarises a scene.
 
 use anyhow::{Context, Result};
+use candela_scene::mgf::lexer::fmt_g12;
 use candela_scene::mgf::{entity::ALL, parse_keep, Entity, Parser, Stats, Writer};
 use clap::{Args, Subcommand};
 use std::io::Write;
@@ -79,7 +80,7 @@ fn stats(a: StatsArgs) -> Result<()> {
     }
     let s = &p.handler;
     let mut out = String::new();
-    out.push_str("entities:\n");
+    out.push_str("entities (array bodies once per instance):\n");
     for e in ALL {
         let n = p.counts[e.index()];
         if n > 0 && e != Entity::Comment {
@@ -94,10 +95,10 @@ fn stats(a: StatsArgs) -> Result<()> {
         s.faces, s.face_vertices, p.nqcdivs
     ));
     match s.bbox {
-        Some((lo, hi)) => out.push_str(&format!(
-            "bounding box: [{} {} {}] .. [{} {} {}]\n",
-            lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-        )),
+        Some((lo, hi)) => {
+            let g = |v: &[f64; 3]| v.map(fmt_g12).join(" ");
+            out.push_str(&format!("bounding box: [{}] .. [{}]\n", g(&lo), g(&hi)))
+        }
         None => out.push_str("bounding box: empty\n"),
     }
     out.push_str(&format!("total area: {:.6} m^2\n", s.total_area()));

@@ -224,3 +224,21 @@ fn passthrough_keeps_xf() {
     assert!(out.contains("v _sv1 = _sv2"), "{out}");
     assert_eq!(out.lines().filter(|l| l.starts_with("f ")).count(), 200);
 }
+
+/// The seed's two-drawer file cabinet (App. B section 1.2), inches scaled to metres.
+const CABINET: &str = "# Conversion from inches to meters\nxf -s .0254\nm burgundy_formica =\n\nc\ncxy .362 .283\n\nrd .0402\nc\nrs .0284 .05\nsides 1\n\nv fc.xy =\n\np .05 0 0\nv fc.xY =\n\np .05 18 0\nv fc.XY =\n\np 35.95 18 0\nv fc.Xy =\n\np 35.95 0 0\nprism fc.xy fc.xY fc.XY fc.Xy 24\nv fcd.Xz =\n\np 34 0 0\nv fcd.XZ =\n\np 34 0 10\nv fcd.xZ =\n\np 0 0 10\nv fcd.xz =\n\np 0 0 0\no drawer\n\nxf -t 1 18.1 2 -a 2 -t 0 0 11\nprism fcd.xz fcd.Xz fcd.XZ fcd.xZ .9\nxf\n\no\nxf\n";
+
+#[test]
+fn seed_file_cabinet() {
+    let (s, p) = stats(CABINET).unwrap();
+    // the cabinet and two drawers, six faces each
+    assert_eq!(s.faces, 18);
+    let (lo, hi) = s.bbox.unwrap();
+    let want_lo = [0.05 * 0.0254, 0.0, 0.0];
+    let want_hi = [35.95 * 0.0254, 19.0 * 0.0254, 24.0 * 0.0254];
+    for k in 0..3 {
+        assert!((lo[k] - want_lo[k]).abs() < 1e-12 && (hi[k] - want_hi[k]).abs() < 1e-12);
+    }
+    assert!(s.materials.contains_key("burgundy_formica"));
+    assert!(p.state.objects.is_empty() && p.state.xf.is_empty());
+}
