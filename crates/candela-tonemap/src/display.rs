@@ -60,28 +60,10 @@ pub fn white_balanced_matrix(src: &Colorimetry, dst: &Colorimetry) -> Result<Mat
 /// luminance `y` (computed from the colour clipped to the cube first, which keeps
 /// saturated colours from turning white); black below 0, white above 1.
 pub fn clip_to_gamut(c: [f64; 3], luminance_row: [f64; 3]) -> [f64; 3] {
-    let c = c.map(|v| if v.is_nan() { 0.0 } else { v });
-    let inside = c.iter().all(|&v| (0.0..=1.0).contains(&v));
-    if inside {
+    if c.iter().all(|&v| (0.0..=1.0).contains(&v)) {
         return c;
     }
-    let cl = c.map(|v| v.clamp(0.0, 1.0));
-    let y = luminance_row[0] * cl[0] + luminance_row[1] * cl[1] + luminance_row[2] * cl[2];
-    if !(y > 0.0) {
-        return [0.0; 3];
-    }
-    if y >= 1.0 {
-        return [1.0; 3];
-    }
-    let mut k: f64 = 1.0;
-    for &v in &c {
-        if v < 0.0 {
-            k = k.min(y / (y - v));
-        } else if v > 1.0 {
-            k = k.min((1.0 - y) / (v - y));
-        }
-    }
-    c.map(|v| (k * v + (1.0 - k) * y).clamp(0.0, 1.0))
+    clip_between(c, luminance_row, [0.0; 3], [1.0; 3]).map(|v| v.clamp(0.0, 1.0))
 }
 
 /// Clip a colour into the box `lower`..`upper` by desaturating toward the grey of the
