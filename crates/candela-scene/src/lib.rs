@@ -1,2 +1,4 @@
 //! Scene input for Candela (seed App. A and App. B): the Materials and Geometry Format
 //! 1.1, luminaire photometry (IES LM-63, EULUMDAT), and CIE skies with the sun.
+
+pub mod ies;

@@ -1,0 +1,285 @@
+//! The candela distribution of an IES file as a function on the sphere.
+//!
+//! Values are interpolated bilinearly in the file's two angles, after unfolding the
+//! lateral symmetry the horizontal angle range implies (type C: one plane = rotational,
+//! 0–90 quadrants, 0–180 bilateral, 90–270 bilateral about the 90–270 plane, 0–360 none;
+//! types A and B: 0–90 = mirror about the 0° plane). Outside the measured range the
+//! intensity is zero. The total flux is the exact integral of that bilinear function over
+//! the sphere (each cell integrated in closed form against sin θ or cos of the latitude).
+//!
+//! Coordinates: type C has its polar axis vertical, vertical angle θ from nadir (0) to
+//! zenith (180), horizontal angle φ the longitude. Type A: longitude = horizontal angle
+//! about the vertical axis, latitude = vertical angle. Type B: the polar axis is the
+//! horizontal 90°–270° axis; longitude = vertical angle (plane tilt), latitude = horizontal
+//! angle.
+
+use super::{IesFile, PhotometricType};
+
+/// Interpolated distribution with the file's multipliers applied.
+#[derive(Debug, Clone)]
+pub struct Distribution {
+    pub photometric_type: PhotometricType,
+    /// Vertical angles (degrees).
+    pub vertical: Vec<f64>,
+    /// Horizontal angles (degrees).
+    pub horizontal: Vec<f64>,
+    /// `values[h][v]` in candela, multipliers applied.
+    pub values: Vec<Vec<f64>>,
+}
+
+/// Index `i` and weight `t` with `x` between `a[i]` and `a[i+1]`; `None` outside.
+fn locate(a: &[f64], x: f64) -> Option<(usize, f64)> {
+    let n = a.len();
+    if n == 1 {
+        return ((x - a[0]).abs() < 1e-9).then_some((0, 0.0));
+    }
+    if x < a[0] - 1e-9 || x > a[n - 1] + 1e-9 {
+        return None;
+    }
+    let j = a.partition_point(|&v| v <= x).clamp(1, n - 1);
+    let i = j - 1;
+    let t = ((x - a[i]) / (a[j] - a[i])).clamp(0.0, 1.0);
+    Some((i, t))
+}
+
+/// Beam and field spreads in one plane, degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spread {
+    pub beam: f64,
+    pub field: f64,
+}
+
+impl Distribution {
+    /// Builds the distribution of a file (stored candela × [`IesFile::candela_scale`]).
+    pub fn new(f: &IesFile) -> Distribution {
+        let s = f.candela_scale();
+        Distribution {
+            photometric_type: f.photometric_type,
+            vertical: f.vertical_angles.clone(),
+            horizontal: f.horizontal_angles.clone(),
+            values: f
+                .candela
+                .iter()
+                .map(|r| r.iter().map(|v| v * s).collect())
+                .collect(),
+        }
+    }
+
+    /// Folds a horizontal angle into the stored range using the lateral symmetry.
+    fn fold_h(&self, h: f64) -> Option<f64> {
+        let n = self.horizontal.len();
+        let (h0, h1) = (self.horizontal[0], self.horizontal[n - 1]);
+        match self.photometric_type {
+            PhotometricType::C => {
+                if n == 1 {
+                    return Some(h0);
+                }
+                let p = h.rem_euclid(360.0);
+                Some(if (h1 - 90.0).abs() < 1e-6 && h0.abs() < 1e-6 {
+                    let q = if p > 180.0 { 360.0 - p } else { p };
+                    if q > 90.0 {
+                        180.0 - q
+                    } else {
+                        q
+                    }
+                } else if (h1 - 180.0).abs() < 1e-6 {
+                    if p > 180.0 {
+                        360.0 - p
+                    } else {
+                        p
+                    }
+                } else if (h0 - 90.0).abs() < 1e-6 {
+                    if p < 90.0 {
+                        180.0 - p
+                    } else if p > 270.0 {
+                        540.0 - p
+                    } else {
+                        p
+                    }
+                } else {
+                    p
+                })
+            }
+            PhotometricType::A | PhotometricType::B => {
+                if n == 1 {
+                    Some(h0)
+                } else if h0.abs() < 1e-6 {
+                    Some(h.abs())
+                } else {
+                    Some(h)
+                }
+            }
+        }
+    }
+
+    /// Candela at horizontal angle `h` and vertical angle `v` (degrees, the file's system).
+    pub fn candela(&self, h: f64, v: f64) -> f64 {
+        let Some(h) = self.fold_h(h) else { return 0.0 };
+        let (Some((i, s)), Some((j, t))) = (locate(&self.horizontal, h), locate(&self.vertical, v))
+        else {
+            return 0.0;
+        };
+        let i1 = (i + 1).min(self.horizontal.len() - 1);
+        let j1 = (j + 1).min(self.vertical.len() - 1);
+        let a = self.values[i][j] * (1.0 - t) + self.values[i][j1] * t;
+        let b = self.values[i1][j] * (1.0 - t) + self.values[i1][j1] * t;
+        a * (1.0 - s) + b * s
+    }
+
+    /// Candela towards a unit direction in the luminaire frame (z up, nadir = -z, type C
+    /// φ = 0 along +x towards +y at 90°).
+    pub fn candela_dir(&self, d: [f64; 3]) -> f64 {
+        let deg = f64::to_degrees;
+        match self.photometric_type {
+            PhotometricType::C => {
+                self.candela(deg(d[1].atan2(d[0])), deg((-d[2]).clamp(-1.0, 1.0).acos()))
+            }
+            // Type A: longitude about the vertical axis from +x, latitude from the x-y plane.
+            PhotometricType::A => {
+                self.candela(deg(d[1].atan2(d[0])), deg(d[2].clamp(-1.0, 1.0).asin()))
+            }
+            // Type B: polar axis y; plane angle about it from +x towards +z, latitude towards +y.
+            PhotometricType::B => {
+                self.candela(deg(d[1].clamp(-1.0, 1.0).asin()), deg(d[2].atan2(d[0])))
+            }
+        }
+    }
+
+    /// Largest candela value.
+    pub fn max_candela(&self) -> f64 {
+        self.values.iter().flatten().fold(0.0, |m, &v| m.max(v))
+    }
+
+    /// Total luminous flux in lumens: the exact integral of the interpolated distribution.
+    pub fn total_lumens(&self) -> f64 {
+        // (longitudes, latitudes-or-polar, g[lon][lat], polar weight = sin, lon extent if single, multiplicity)
+        let (lon, lat, polar): (&[f64], &[f64], bool) = match self.photometric_type {
+            PhotometricType::C => (&self.horizontal, &self.vertical, true),
+            PhotometricType::A => (&self.horizontal, &self.vertical, false),
+            PhotometricType::B => (&self.vertical, &self.horizontal, false),
+        };
+        let g = |i: usize, j: usize| match self.photometric_type {
+            PhotometricType::B => self.values[j][i],
+            _ => self.values[i][j],
+        };
+        let nh = self.horizontal.len();
+        let (h0, h1) = (self.horizontal[0], self.horizontal[nh - 1]);
+        let mult = match self.photometric_type {
+            PhotometricType::C if nh == 1 => 1.0,
+            PhotometricType::C if (h1 - 90.0).abs() < 1e-6 && h0.abs() < 1e-6 => 4.0,
+            PhotometricType::C if (h1 - 180.0).abs() < 1e-6 => 2.0,
+            PhotometricType::C if (h0 - 90.0).abs() < 1e-6 => 2.0,
+            PhotometricType::C => 1.0,
+            _ if nh > 1 && h0.abs() < 1e-6 => 2.0,
+            _ => 1.0,
+        };
+        // Integral over latitude of one linear piece, weights closed form.
+        let piece = |b0: f64, b1: f64, f0: f64, f1: f64| -> f64 {
+            let (w0, w1) = if polar {
+                let w0 = b0.cos() - b1.cos();
+                let prim = |b: f64| b.sin() - b * b.cos();
+                (w0, prim(b1) - prim(b0) - b0 * w0)
+            } else {
+                let w0 = b1.sin() - b0.sin();
+                let prim = |b: f64| b.cos() + b * b.sin();
+                (w0, prim(b1) - prim(b0) - b0 * w0)
+            };
+            f0 * w0 + (f1 - f0) / (b1 - b0) * w1
+        };
+        let lat_r: Vec<f64> = lat.iter().map(|a| a.to_radians()).collect();
+        let column = |avg: &dyn Fn(usize) -> f64| -> f64 {
+            (0..lat_r.len().saturating_sub(1))
+                .map(|j| piece(lat_r[j], lat_r[j + 1], avg(j), avg(j + 1)))
+                .sum()
+        };
+        let total = if lon.len() == 1 {
+            let extent = if polar {
+                2.0 * std::f64::consts::PI
+            } else {
+                std::f64::consts::PI
+            };
+            extent * column(&|j| g(0, j))
+        } else {
+            (0..lon.len() - 1)
+                .map(|i| {
+                    let da = (lon[i + 1] - lon[i]).to_radians();
+                    da * column(&|j| 0.5 * (g(i, j) + g(i + 1, j)))
+                })
+                .sum()
+        };
+        total * mult
+    }
+
+    /// Candela along a signed angle `s` (degrees) in the given principal plane:
+    /// type C plane `p` = the φ of the half-plane for s ≥ 0 (s < 0 is φ + 180);
+    /// types A/B `p` = 0 sweeps the horizontal angle at V = 0, otherwise the vertical
+    /// angle at H = 0.
+    fn in_plane(&self, p: f64, s: f64) -> f64 {
+        match self.photometric_type {
+            PhotometricType::C => {
+                if s >= 0.0 {
+                    self.candela(p, s)
+                } else {
+                    self.candela(p + 180.0, -s)
+                }
+            }
+            _ => {
+                if p == 0.0 {
+                    self.candela(s, 0.0)
+                } else {
+                    self.candela(0.0, s)
+                }
+            }
+        }
+    }
+
+    /// Beam (50 %) and field (10 %) spreads in a principal plane: the full angle between
+    /// the directions on either side of the plane's peak where the intensity falls to that
+    /// fraction of the plane's maximum. Type C planes: `p` = 0 (0–180) or 90 (90–270).
+    /// Types A/B: `p` = 0 horizontal, 90 vertical.
+    pub fn spread(&self, p: f64) -> Spread {
+        let (lo, hi): (f64, f64) = match self.photometric_type {
+            PhotometricType::C => (-180.0, 180.0),
+            _ => (-90.0, 90.0),
+        };
+        let step = 0.01_f64;
+        let n = ((hi - lo) / step).round() as usize + 1;
+        let samples: Vec<f64> = (0..n)
+            .map(|k| self.in_plane(p, lo + k as f64 * step))
+            .collect();
+        let (peak, imax) =
+            samples
+                .iter()
+                .enumerate()
+                .fold((0, 0.0), |b, (k, &v)| if v > b.1 { (k, v) } else { b });
+        if imax <= 0.0 {
+            return Spread {
+                beam: 0.0,
+                field: 0.0,
+            };
+        }
+        let width = |frac: f64| {
+            let level = frac * imax;
+            let cross = |dir: isize| -> f64 {
+                let mut k = peak as isize;
+                loop {
+                    let next = k + dir;
+                    if next < 0 || next >= n as isize {
+                        return lo + k as f64 * step;
+                    }
+                    let (a, b) = (samples[k as usize], samples[next as usize]);
+                    if b < level {
+                        let t = if a > b { (a - level) / (a - b) } else { 0.0 };
+                        return lo + (k as f64 + dir as f64 * t) * step;
+                    }
+                    k = next;
+                }
+            };
+            cross(1) - cross(-1)
+        };
+        Spread {
+            beam: width(0.5),
+            field: width(0.1),
+        }
+    }
+}
