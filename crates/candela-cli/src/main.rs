@@ -9,6 +9,7 @@ mod demo;
 mod falsecolor_cmd;
 mod image_cmds;
 mod photo_cmds;
+mod scene_cmds;
 mod tonemap_cmds;
 
 use clap::{Parser, Subcommand};
@@ -42,6 +43,9 @@ enum Command {
     Merge(photo_cmds::MergeArgs),
     /// Recover a camera response curve from bracketed exposures and save it as .rsp.
     Response(photo_cmds::ResponseArgs),
+    /// Luminaire photometry: read IES LM-63 files.
+    #[command(subcommand)]
+    Ies(scene_cmds::IesCommand),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -71,6 +75,7 @@ fn main() {
         Command::Falsecolor(args) => falsecolor_cmd::run(args),
         Command::Merge(args) => photo_cmds::merge(args),
         Command::Response(args) => photo_cmds::response(args),
+        Command::Ies(cmd) => scene_cmds::run_ies(cmd),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

@@ -701,12 +701,14 @@ impl IesFile {
     }
 
     /// Factor applied to the stored candela values: the multiplier, the ballast factor and
-    /// (up to LM-63-2002) the ballast-lamp photometric factor, as ies2rad applies them.
+    /// (LM-63-1986 to -1995 only) the ballast-lamp photometric factor. Radiance's ies2rad
+    /// 6.0a applies only the multiplier and the ballast factor.
     pub fn candela_scale(&self) -> f64 {
-        let blf = if self.version == Version::Lm63_2019 {
-            1.0
-        } else {
-            self.ballast_lamp_factor
+        // LM-63-2002 marks the field "future use" and LM-63-2019 reuses it for the file
+        // generation type: only the older editions define it as a multiplier.
+        let blf = match self.version {
+            Version::Lm63_2002 | Version::Lm63_2019 => 1.0,
+            _ => self.ballast_lamp_factor,
         };
         self.multiplier * self.ballast_factor * blf
     }
