@@ -12,6 +12,16 @@ pub enum IesCommand {
     /// Describe an IES file: version, type, lumens (rated and integrated), beam and field
     /// angles, maximum candela.
     Info(IesInfoArgs),
+    /// Candela values: reads `H V` angle pairs (degrees, the file's photometric system)
+    /// from standard input, one per line, and prints the interpolated candela for each.
+    Eval(IesEvalArgs),
+}
+
+/// Options of `candela ies eval`.
+#[derive(Debug, Args)]
+pub struct IesEvalArgs {
+    /// IES LM-63 file.
+    file: PathBuf,
 }
 
 /// Options of `candela ies info`.
@@ -28,7 +38,31 @@ pub struct IesInfoArgs {
 pub fn run_ies(cmd: IesCommand) -> Result<()> {
     match cmd {
         IesCommand::Info(a) => info(a),
+        IesCommand::Eval(a) => eval(a),
     }
+}
+
+fn eval(a: IesEvalArgs) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let d = Distribution::new(&IesFile::read(&a.file)?);
+    let stdin = std::io::stdin();
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for (n, line) in stdin.lock().lines().enumerate() {
+        let line = line?;
+        let v: Vec<&str> = line.split_whitespace().collect();
+        if v.is_empty() {
+            continue;
+        }
+        let parse = |s: &str| {
+            s.parse::<f64>()
+                .map_err(|_| anyhow::anyhow!("stdin:{}: not an angle: {s:?}", n + 1))
+        };
+        if v.len() != 2 {
+            anyhow::bail!("stdin:{}: expected two angles `H V`, got {line:?}", n + 1);
+        }
+        writeln!(out, "{}", d.candela(parse(v[0])?, parse(v[1])?))?;
+    }
+    Ok(())
 }
 
 fn info(a: IesInfoArgs) -> Result<()> {
