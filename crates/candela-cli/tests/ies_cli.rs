@@ -1,0 +1,65 @@
+//! End-to-end runs of `candela ies`.
+
+mod common;
+
+use common::{candela, p, scratch};
+
+const FILE: &str = "IESNA:LM-63-1995
+[TEST] cli
+TILT=lamp.tlt
+1 1000 1 3 1 1 2 -0.2 -0.2 0
+1 1 20
+0 45 90
+0
+100 100 100
+";
+
+#[test]
+fn info_reads_tilt_file_relative_to_the_ies_file() {
+    let d = scratch("tilt");
+    std::fs::write(d.join("a.ies"), FILE).unwrap();
+    std::fs::write(d.join("lamp.tlt"), "1\n2\n0 90\n1 0.5\n").unwrap();
+    let out = candela(&["ies", "info", "--json", p(&d.join("a.ies"))]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["version"], "LM-63-1995");
+    assert_eq!(v["shape"], "disk");
+    assert!(v["tilt"].as_str().unwrap().ends_with("lamp.tlt"));
+    // 100 cd over the lower hemisphere: 200 pi lm.
+    let l = v["computed_lumens"].as_f64().unwrap();
+    assert!((l - 200.0 * std::f64::consts::PI).abs() < 1e-6, "{l}");
+    let text = candela(&["ies", "info", p(&d.join("a.ies"))]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("computed lumens:   628.32"));
+}
+
+#[test]
+fn errors_name_file_and_line() {
+    let d = scratch("bad");
+    std::fs::write(
+        d.join("a.ies"),
+        FILE.replace("TILT=lamp.tlt", "TILT=NONE")
+            .replace("100 100 100", "100 1x0"),
+    )
+    .unwrap();
+    let out = candela(&["ies", "info", p(&d.join("a.ies"))]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("a.ies:8: not a number: \"1x0\""), "{err}");
+    let out = candela(&[
+        "ies",
+        "info",
+        p(&d.join("a.ies")).replace("a.ies", "missing.ies").as_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    std::fs::write(d.join("b.ies"), FILE).unwrap();
+    let out = candela(&["ies", "info", p(&d.join("b.ies"))]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("TILT file lamp.tlt"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
