@@ -44,7 +44,7 @@ pub fn run_ies(cmd: IesCommand) -> Result<()> {
 
 fn eval(a: IesEvalArgs) -> Result<()> {
     use std::io::{BufRead, Write};
-    let d = Distribution::new(&IesFile::read(&a.file)?);
+    let d = Distribution::new(&IesFile::read_any(&a.file)?);
     let stdin = std::io::stdin();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     for (n, line) in stdin.lock().lines().enumerate() {
@@ -66,7 +66,7 @@ fn eval(a: IesEvalArgs) -> Result<()> {
 }
 
 fn info(a: IesInfoArgs) -> Result<()> {
-    let f = IesFile::read(&a.file)?;
+    let f = IesFile::read_any(&a.file)?;
     let d = Distribution::new(&f);
     let lumens = d.total_lumens();
     let (p0, p1) = (d.spread(0.0), d.spread(90.0));

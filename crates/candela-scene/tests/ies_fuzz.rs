@@ -100,3 +100,54 @@ fn mutated_ies_never_panics() {
     }
     assert!(ok > 100 && err > 100, "ok {ok} err {err}");
 }
+
+fn ldt_corpus() -> String {
+    let mut s = String::new();
+    for l in [
+        "Acme", "1", "4", "8", "45", "5", "45", "rep", "lum", "no", "f.ldt", "2026", "600", "0",
+        "80", "500", "0", "0", "0", "0", "0", "100", "85", "1", "0", "1", "2", "LED", "2000",
+        "3000K", "80", "25",
+    ] {
+        s.push_str(l);
+        s.push('\n');
+    }
+    for _ in 0..10 {
+        s.push_str("0.5\n");
+    }
+    for k in 0..8 {
+        s.push_str(&format!("{}\n", 45 * k));
+    }
+    for k in 0..5 {
+        s.push_str(&format!("{}\n", 45 * k));
+    }
+    for k in 0..15 {
+        s.push_str(&format!("{}\n", 100 + 7 * k));
+    }
+    s
+}
+
+#[test]
+fn mutated_eulumdat_never_panics() {
+    let src = ldt_corpus();
+    assert!(IesFile::parse_eulumdat(&src, "fuzz.ldt").is_ok());
+    let mut rng = Rng(0x1234_5678_9abc_def1);
+    let (mut ok, mut err) = (0, 0);
+    for round in 0..3000 {
+        let m = mutate(&mut rng, src.as_bytes());
+        match IesFile::parse_eulumdat(&String::from_utf8_lossy(&m), "fuzz.ldt") {
+            Ok(f) => {
+                let d = Distribution::new(&f);
+                let _ = d.total_lumens();
+                if round % 20 == 0 {
+                    let _ = d.spread(90.0);
+                }
+                ok += 1;
+            }
+            Err(e) => {
+                assert!(e.to_string().starts_with("fuzz.ldt:"), "{e}");
+                err += 1;
+            }
+        }
+    }
+    assert!(ok > 50 && err > 50, "ok {ok} err {err}");
+}

@@ -9,6 +9,7 @@
 //! The distribution (interpolation, flux, beam and field angles) is in [`dist`].
 
 pub mod dist;
+mod ldt;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -26,6 +27,8 @@ pub enum Version {
     Lm63_2002,
     /// `IES:LM-63-2019`.
     Lm63_2019,
+    /// Not LM-63: a EULUMDAT file read into the same model.
+    Eulumdat,
 }
 
 impl fmt::Display for Version {
@@ -36,6 +39,7 @@ impl fmt::Display for Version {
             Version::Lm63_1995 => "LM-63-1995",
             Version::Lm63_2002 => "LM-63-2002",
             Version::Lm63_2019 => "LM-63-2019",
+            Version::Eulumdat => "EULUMDAT",
         })
     }
 }
@@ -432,6 +436,24 @@ impl IesFile {
                 .map(|b| (p.clone(), String::from_utf8_lossy(&b).into_owned()))
                 .map_err(|e| e.to_string())
         })
+    }
+
+    /// Reads an IES file, or a EULUMDAT file when the name ends in `.ldt`.
+    pub fn read_any(path: &Path) -> Result<IesFile, IesError> {
+        let ldt = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("ldt"));
+        if !ldt {
+            return Self::read(path);
+        }
+        let bytes = std::fs::read(path).map_err(|source| IesError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::parse_eulumdat(
+            &String::from_utf8_lossy(&bytes),
+            &path.display().to_string(),
+        )
     }
 
     /// Parses text; `TILT=<file>` is an error (no directory to resolve it in).

@@ -189,3 +189,120 @@ fn errors_name_the_line() {
         }
     ));
 }
+
+/// A EULUMDAT file with `mc` C planes, symmetry `isym`, γ 0..180 in 5 steps, and
+/// intensity `f(c, g)` cd/klm.
+pub(crate) fn ldt(isym: usize, mc: usize, f: &dyn Fn(f64, f64) -> f64) -> String {
+    let dc = 360.0 / mc as f64;
+    let g: Vec<f64> = (0..5).map(|k| 45.0 * k as f64).collect();
+    let mut s = String::new();
+    for l in [
+        "Acme",
+        "1",
+        &isym.to_string(),
+        &mc.to_string(),
+        &dc.to_string(),
+        "5",
+        "45",
+        "rep",
+        "lum",
+        "no",
+        "f.ldt",
+        "2026",
+        "600",
+        "0",
+        "80",
+        "500",
+        "0",
+        "0",
+        "0",
+        "0",
+        "0",
+        "100",
+        "85",
+        "1",
+        "0",
+        "1",
+        "2",
+        "LED",
+        "2000",
+        "3000K",
+        "80",
+        "25",
+    ] {
+        s.push_str(l);
+        s.push('\n');
+    }
+    for _ in 0..10 {
+        s.push_str("0.5\n");
+    }
+    let c: Vec<f64> = (0..mc).map(|k| k as f64 * dc).collect();
+    for a in c.iter().chain(g.iter()) {
+        s.push_str(&format!("{a}\n"));
+    }
+    let planes: Vec<f64> = match isym {
+        0 => c.clone(),
+        1 => vec![0.0],
+        2 => c.iter().copied().filter(|a| *a <= 180.0).collect(),
+        3 => c
+            .iter()
+            .copied()
+            .filter(|a| (90.0..=270.0).contains(a))
+            .collect(),
+        _ => c.iter().copied().filter(|a| *a <= 90.0).collect(),
+    };
+    for cp in planes {
+        for gg in &g {
+            s.push_str(&format!("{}\n", f(cp, *gg)));
+        }
+    }
+    s
+}
+
+#[test]
+fn eulumdat_symmetries_give_the_same_distribution() {
+    let f = |c: f64, g: f64| 100.0 + 50.0 * (2.0 * c.to_radians()).cos().abs() + g;
+    let full = IesFile::parse_eulumdat(&ldt(0, 8, &f), "full.ldt").unwrap();
+    assert_eq!(full.version, Version::Eulumdat);
+    assert_eq!(full.shape().name(), "disk");
+    assert_eq!(full.lamp_lumens(), Some(2000.0));
+    let d0 = Distribution::new(&full);
+    assert!((d0.candela(0.0, 0.0) - 2.0 * 150.0).abs() < 1e-9);
+    for isym in [2, 3, 4] {
+        let d = Distribution::new(&IesFile::parse_eulumdat(&ldt(isym, 8, &f), "s.ldt").unwrap());
+        assert!(
+            (d.total_lumens() / d0.total_lumens() - 1.0).abs() < 1e-12,
+            "isym {isym}"
+        );
+        for (c, g) in [(10.0, 20.0), (200.0, 100.0), (300.0, 170.0)] {
+            assert!(
+                (d.candela(c, g) - d0.candela(c, g)).abs() < 1e-9,
+                "isym {isym} at {c},{g}"
+            );
+        }
+    }
+    let rot = IesFile::parse_eulumdat(&ldt(1, 1, &|_, _| 100.0), "r.ldt").unwrap();
+    let l = Distribution::new(&rot).total_lumens();
+    assert!((l - 200.0 * 4.0 * std::f64::consts::PI).abs() < 1e-6, "{l}");
+    let bad = ldt(1, 1, &|_, _| 100.0).replacen("2000", "2x00", 1);
+    match IesFile::parse_eulumdat(&bad, "b.ldt") {
+        Err(IesError::Syntax {
+            line: 29,
+            kind: IesErrorKind::BadNumber(_),
+            ..
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    let short: String = ldt(1, 1, &|_, _| 100.0)
+        .lines()
+        .take(40)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(matches!(
+        IesFile::parse_eulumdat(&short, "s.ldt"),
+        Err(IesError::Syntax {
+            kind: IesErrorKind::Truncated(_),
+            ..
+        })
+    ));
+}
