@@ -46,6 +46,8 @@ enum Command {
     /// Luminaire photometry: read IES LM-63 files.
     #[command(subcommand)]
     Ies(scene_cmds::IesCommand),
+    /// Sun position and CIE sky for a date, time and place (as gensky).
+    Sky(scene_cmds::SkyArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -76,6 +78,7 @@ fn main() {
         Command::Merge(args) => photo_cmds::merge(args),
         Command::Response(args) => photo_cmds::response(args),
         Command::Ies(cmd) => scene_cmds::run_ies(cmd),
+        Command::Sky(args) => scene_cmds::run_sky(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

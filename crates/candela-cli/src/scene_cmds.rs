@@ -1,4 +1,5 @@
-//! `candela ies ...`: luminaire photometry (IES LM-63).
+//! `candela ies ...` (luminaire photometry, IES LM-63 and EULUMDAT) and `candela sky`
+//! (sun position and CIE skies).
 
 use std::path::PathBuf;
 
@@ -162,5 +163,157 @@ fn info(a: IesInfoArgs) -> Result<()> {
         "field angle (10%): {:.2} ({}), {:.2} ({})",
         p0.field, plane_names.0, p1.field, plane_names.1
     );
+    Ok(())
+}
+
+/// Options of `candela sky`.
+#[derive(Debug, Args)]
+pub struct SkyArgs {
+    /// Date, YYYY-MM-DD.
+    #[arg(long)]
+    date: String,
+    /// Local standard time, HH:MM or decimal hours.
+    #[arg(long)]
+    time: String,
+    /// Latitude, degrees north.
+    #[arg(long, allow_hyphen_values = true)]
+    lat: f64,
+    /// Longitude, degrees east (west negative).
+    #[arg(long, allow_hyphen_values = true)]
+    lon: f64,
+    /// Time zone of the clock, hours east of Greenwich (e.g. -8).
+    #[arg(long, allow_hyphen_values = true)]
+    tz: f64,
+    /// Sky type: clear, intermediate, overcast or uniform.
+    #[arg(long = "type", default_value = "clear")]
+    kind: String,
+    /// Linke-style turbidity of gensky's clear-sky zenith formula.
+    #[arg(long, default_value_t = 2.45)]
+    turbidity: f64,
+    /// Ground reflectance.
+    #[arg(long, default_value_t = 0.2)]
+    ground_reflectance: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Read `dx dy dz` directions (x east, y north, z up) from standard input and print
+    /// the sky radiance (W/sr/m², Radiance units) for each.
+    #[arg(long)]
+    eval: bool,
+}
+
+fn parse_date(s: &str) -> Result<(i32, u32, u32)> {
+    let p: Vec<&str> = s.split('-').collect();
+    let bad = || anyhow::anyhow!("--date {s:?}: expected YYYY-MM-DD");
+    if p.len() != 3 {
+        return Err(bad());
+    }
+    let (y, m, d) = (
+        p[0].parse::<i32>().map_err(|_| bad())?,
+        p[1].parse::<u32>().map_err(|_| bad())?,
+        p[2].parse::<u32>().map_err(|_| bad())?,
+    );
+    if !(1..=12).contains(&m) || !(1..=31).contains(&d) {
+        return Err(bad());
+    }
+    Ok((y, m, d))
+}
+
+fn parse_time(s: &str) -> Result<f64> {
+    let bad = || anyhow::anyhow!("--time {s:?}: expected HH:MM or decimal hours");
+    let h = match s.split_once(':') {
+        Some((h, m)) => {
+            h.parse::<f64>().map_err(|_| bad())? + m.parse::<f64>().map_err(|_| bad())? / 60.0
+        }
+        None => s.parse::<f64>().map_err(|_| bad())?,
+    };
+    if !(0.0..=24.0).contains(&h) {
+        return Err(bad());
+    }
+    Ok(h)
+}
+
+/// Runs `candela sky`.
+pub fn run_sky(a: SkyArgs) -> Result<()> {
+    use candela_scene::sky::{sun_position, Site, Sky, SkyType};
+    let (y, m, d) = parse_date(&a.date)?;
+    let hour = parse_time(&a.time)?;
+    let kind = match a.kind.as_str() {
+        "clear" => SkyType::Clear,
+        "intermediate" => SkyType::Intermediate,
+        "overcast" => SkyType::Overcast,
+        "uniform" => SkyType::Uniform,
+        k => anyhow::bail!("--type {k:?}: expected clear, intermediate, overcast or uniform"),
+    };
+    let site = Site {
+        latitude: a.lat,
+        longitude: a.lon,
+        time_zone: a.tz,
+    };
+    let sun = sun_position(y, m, d, hour, &site);
+    let sky = Sky::gensky(kind, &sun, a.turbidity, a.ground_reflectance);
+    if a.eval {
+        use std::io::{BufRead, Write};
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        for (n, line) in std::io::stdin().lock().lines().enumerate() {
+            let line = line?;
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(|t| t.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("stdin:{}: not a direction: {line:?}", n + 1))?;
+            if v.is_empty() {
+                continue;
+            }
+            if v.len() != 3 {
+                anyhow::bail!("stdin:{}: expected `dx dy dz`", n + 1);
+            }
+            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            writeln!(
+                out,
+                "{}",
+                sky.radiance([v[0] / len, v[1] / len, v[2] / len])
+            )?;
+        }
+        return Ok(());
+    }
+    if a.json {
+        let v = serde_json::json!({
+            "solar_position_algorithm": "Michalsky 1988 (Astronomical Almanac low precision), as gensky -y",
+            "altitude": sun.altitude,
+            "azimuth_from_south_west_positive": sun.azimuth,
+            "direction": sun.direction,
+            "declination": sun.declination,
+            "solar_time": sun.solar_time,
+            "sky": a.kind,
+            "zenith_luminance_cd_m2": sky.zenith_luminance,
+            "zenith_radiance": sky.zenith,
+            "ground_radiance": sky.ground,
+            "normalization": sky.norm,
+            "solar_radiance": sky.solar_radiance,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("solar position:    Michalsky (1988) almanac algorithm, as gensky -y");
+    println!("local solar time:  {:.3} h", sun.solar_time);
+    println!("declination:       {:.4} deg", sun.declination);
+    println!(
+        "sun altitude:      {:.4} deg, azimuth {:.4} deg (from south, west positive)",
+        sun.altitude, sun.azimuth
+    );
+    println!(
+        "sun direction:     {:.6} {:.6} {:.6} (x east, y north, z up)",
+        sun.direction[0], sun.direction[1], sun.direction[2]
+    );
+    println!("sky:               CIE {}", a.kind);
+    println!(
+        "zenith luminance:  {:.1} cd/m2 (radiance {:.4e} W/sr/m2 at 203 lm/W)",
+        sky.zenith_luminance, sky.zenith
+    );
+    println!("ground radiance:   {:.4e} W/sr/m2", sky.ground);
+    if let Some(s) = sky.solar_radiance {
+        println!("solar radiance:    {s:.4e} W/sr/m2");
+    }
     Ok(())
 }

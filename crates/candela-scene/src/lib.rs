@@ -2,3 +2,4 @@
 //! 1.1, luminaire photometry (IES LM-63, EULUMDAT), and CIE skies with the sun.
 
 pub mod ies;
+pub mod sky;

@@ -1,0 +1,99 @@
+"""Sun position and CIE skies against Radiance's gensky (pyradiance wheel).
+
+gensky is always given `-y YEAR` (without it gensky uses its older, rougher solar
+position). Sun direction: the skyfunc's A5..A7 (six decimals) must match ours within
+0.05 degrees for many dates and places. Sky radiance: gensky's sky description evaluated
+with rcalc on skybright.cal (its printed arguments, four significant digits) in 1000
+directions per sky must match `candela sky --eval` within 1 %.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+PLACES = [(37.8, -122.2, -8), (51.5, -0.1, 0), (-33.9, 151.2, 10), (64.1, -21.9, 0), (1.3, 103.8, 8),
+          (-54.8, -68.3, -3), (40.7, -74.0, -5), (35.7, 139.7, 9)]
+
+
+def gensky(radiance_bin, y, m, d, hour, lat, lon, tz, flag):
+    args = [str(radiance_bin / "gensky"), str(m), str(d), f"{hour:.4f}", "-y", str(y), flag,
+            "-a", str(lat), "-o", str(-lon), "-m", str(-15 * tz)]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def skyfunc_args(text):
+    toks = text.split("skybright.cal")[1].split()
+    assert toks[0] == "0"
+    n = int(toks[1])
+    return [float(t) for t in toks[2:2 + n]]
+
+
+def candela_sky(candela_bin, y, m, d, hour, lat, lon, tz, kind, stdin=None, json_out=False):
+    args = [str(candela_bin), "sky", "--date", f"{y:04d}-{m:02d}-{d:02d}", "--time", f"{hour:.4f}",
+            "--lat", str(lat), "--lon", str(lon), "--tz", str(tz), "--type", kind]
+    args += ["--eval"] if stdin is not None else ["--json"]
+    proc = subprocess.run(args, input=stdin, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_sun_direction_vs_gensky(candela_bin, radiance_bin):
+    import json
+
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    n = 0
+    for k in range(160):
+        lat, lon, tz = PLACES[k % len(PLACES)]
+        y = int(rng.integers(1960, 2040))
+        m = int(rng.integers(1, 13))
+        d = int(rng.integers(1, 29))
+        hour = float(rng.uniform(0, 24))
+        out = gensky(radiance_bin, y, m, d, hour, lat, lon, tz, "-s")
+        if "reducing altitude" in out:
+            continue
+        ref = np.array(skyfunc_args(out)[4:7])
+        ours = np.array(json.loads(candela_sky(candela_bin, y, m, d, hour, lat, lon, tz, "clear"))["direction"])
+        ang = math.degrees(math.acos(min(1.0, float(np.dot(ref, ours) / np.linalg.norm(ref)))))
+        worst = max(worst, ang)
+        n += 1
+        assert ang < 0.05, f"{y}-{m}-{d} {hour} at {lat},{lon}: {ang} deg"
+    assert n > 140
+    print(f"sun direction: {n} cases, worst {worst:.5f} deg")
+
+
+RCALC_ACOS = "Acos(x)=acos(if(x-1,1,if(-1-x,-1,x)))"
+
+
+@pytest.mark.parametrize("kind,flag", [("clear", "+s"), ("intermediate", "-i"), ("overcast", "-c"),
+                                       ("uniform", "-u")])
+@pytest.mark.parametrize("case", [(2026, 6, 21, 12.0, 37.8, -122.2, -8), (2026, 12, 21, 9.25, 51.5, -0.1, 0),
+                                  (2031, 3, 5, 16.5, -33.9, 151.2, 10)])
+def test_sky_radiance_vs_skybright(kind, flag, case, candela_bin, radiance_bin):
+    y, m, d, hour, lat, lon, tz = case
+    out = gensky(radiance_bin, y, m, d, hour, lat, lon, tz, flag)
+    a = skyfunc_args(out)
+    rng = np.random.default_rng(11)
+    v = rng.normal(size=(1000, 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    v[:, 2] = np.abs(v[:, 2]) * np.where(np.arange(1000) < 900, 1, -1)  # mostly sky, some ground
+    inp = "".join(f"{x!r} {yy!r} {z!r}\n" for x, yy, z in v)
+    ours = np.array([float(t) for t in candela_sky(candela_bin, y, m, d, hour, lat, lon, tz, kind, stdin=inp).split()])
+    defs = ";".join(f"A{i + 1}={val!r}" for i, val in enumerate(a))
+    lib = radiance_bin.parent / "lib"
+    proc = subprocess.run([str(radiance_bin / "rcalc"), "-f", str(lib / "skybright.cal"), "-e", RCALC_ACOS,
+                           "-e", defs, "-e", "Dx=$1;Dy=$2;Dz=$3;$1=skybr"],
+                          input=inp, capture_output=True, text=True, env={**os.environ, "RAYPATH": str(lib)})
+    assert proc.returncode == 0, proc.stderr
+    ref = np.array([float(t) for t in proc.stdout.split()])
+    assert len(ref) == 1000
+    rel = np.abs(ours / ref - 1)
+    assert rel.max() < 0.01, f"{kind} {case}: worst {rel.max():.2e} at {v[rel.argmax()]}"
+    print(f"{kind} {case}: worst rel {rel.max():.2e}")
