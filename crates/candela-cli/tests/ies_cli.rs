@@ -63,3 +63,49 @@ fn errors_name_file_and_line() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn sky_prints_sun_and_zenith_luminance() {
+    let out = candela(&[
+        "sky",
+        "--date",
+        "2026-06-21",
+        "--time",
+        "12:00",
+        "--lat",
+        "37.8",
+        "--lon",
+        "-122.2",
+        "--tz",
+        "-8",
+        "--type",
+        "clear",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    // gensky 6 21 12:00 -y 2026 +s -a 37.8 -o 122.2 -m 120 prints 0.042816 -0.247497 0.967942.
+    assert!(
+        text.contains("sun direction:     0.042816 -0.247497 0.967942"),
+        "{text}"
+    );
+    assert!(text.contains("zenith luminance:  6396.4 cd/m2"), "{text}");
+    let bad = candela(&[
+        "sky",
+        "--date",
+        "2026-13-01",
+        "--time",
+        "12:00",
+        "--lat",
+        "0",
+        "--lon",
+        "0",
+        "--tz",
+        "0",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("YYYY-MM-DD"));
+}
