@@ -283,3 +283,182 @@ impl Distribution {
         }
     }
 }
+
+/// Importance-sampling table of a distribution over the whole sphere, for emitters in a
+/// renderer: the intensity tabulated at cell centres of a regular grid in θ (from nadir,
+/// −z) and φ (from +x towards +y), each cell weighted by its solid angle; a marginal CDF
+/// over θ rows and a conditional CDF over φ within each row. Inside a cell, directions are
+/// uniform in solid angle, so the density is piecewise constant.
+#[derive(Debug, Clone)]
+pub struct Sampler {
+    n_theta: usize,
+    n_phi: usize,
+    /// Row CDF, `n_theta + 1` entries from 0 to 1.
+    rows: Vec<f64>,
+    /// Per-row column CDFs, `n_theta × (n_phi + 1)`.
+    cols: Vec<f64>,
+    /// Probability of each cell.
+    prob: Vec<f64>,
+}
+
+fn cell_dir(cos_t: f64, phi: f64) -> [f64; 3] {
+    let s = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    [s * phi.cos(), s * phi.sin(), -cos_t]
+}
+
+fn pick(cdf: &[f64], u: f64) -> (usize, f64) {
+    let n = cdf.len() - 1;
+    let i = cdf.partition_point(|&c| c <= u).clamp(1, n) - 1;
+    let w = cdf[i + 1] - cdf[i];
+    let t = if w > 0.0 {
+        ((u - cdf[i]) / w).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
+    (i, t)
+}
+
+impl Sampler {
+    /// Tabulates `d` on an `n_theta × n_phi` grid (at least 1 × 1). Returns `None` when the
+    /// distribution is zero everywhere on the grid.
+    pub fn new(d: &Distribution, n_theta: usize, n_phi: usize) -> Option<Sampler> {
+        let (nt, np) = (n_theta.max(1), n_phi.max(1));
+        let dphi = 2.0 * std::f64::consts::PI / np as f64;
+        let mut prob = Vec::with_capacity(nt * np);
+        for i in 0..nt {
+            let (t0, t1) = (
+                std::f64::consts::PI * i as f64 / nt as f64,
+                std::f64::consts::PI * (i + 1) as f64 / nt as f64,
+            );
+            let omega = (t0.cos() - t1.cos()) * dphi;
+            let tc = 0.5 * (t0 + t1);
+            for j in 0..np {
+                let pc = (j as f64 + 0.5) * dphi;
+                prob.push(d.candela_dir(cell_dir(tc.cos(), pc)) * omega);
+            }
+        }
+        let total: f64 = prob.iter().sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return None;
+        }
+        prob.iter_mut().for_each(|p| *p /= total);
+        let mut rows = vec![0.0; nt + 1];
+        let mut cols = vec![0.0; nt * (np + 1)];
+        for i in 0..nt {
+            let row = &prob[i * np..(i + 1) * np];
+            let sum: f64 = row.iter().sum();
+            rows[i + 1] = rows[i] + sum;
+            let c = &mut cols[i * (np + 1)..(i + 1) * (np + 1)];
+            for j in 0..np {
+                c[j + 1] = c[j]
+                    + if sum > 0.0 {
+                        row[j] / sum
+                    } else {
+                        1.0 / np as f64
+                    };
+            }
+        }
+        rows[nt] = 1.0;
+        Some(Sampler {
+            n_theta: nt,
+            n_phi: np,
+            rows,
+            cols,
+            prob,
+        })
+    }
+
+    fn cell_omega(&self, i: usize) -> f64 {
+        let pi = std::f64::consts::PI;
+        let (t0, t1) = (
+            pi * i as f64 / self.n_theta as f64,
+            pi * (i + 1) as f64 / self.n_theta as f64,
+        );
+        (t0.cos() - t1.cos()) * 2.0 * pi / self.n_phi as f64
+    }
+
+    /// A direction for two uniform numbers in [0, 1), with its density (per steradian).
+    pub fn sample(&self, u1: f64, u2: f64) -> ([f64; 3], f64) {
+        let pi = std::f64::consts::PI;
+        let (i, ti) = pick(&self.rows, u1);
+        let (j, tj) = pick(
+            &self.cols[i * (self.n_phi + 1)..(i + 1) * (self.n_phi + 1)],
+            u2,
+        );
+        let (c0, c1) = (
+            (pi * i as f64 / self.n_theta as f64).cos(),
+            (pi * (i + 1) as f64 / self.n_theta as f64).cos(),
+        );
+        let cos_t = c0 + (c1 - c0) * ti;
+        let phi = (j as f64 + tj) * 2.0 * pi / self.n_phi as f64;
+        let pdf = self.prob[i * self.n_phi + j] / self.cell_omega(i);
+        (cell_dir(cos_t, phi), pdf)
+    }
+
+    /// Density (per steradian) of a unit direction.
+    pub fn pdf(&self, d: [f64; 3]) -> f64 {
+        let pi = std::f64::consts::PI;
+        let theta = (-d[2]).clamp(-1.0, 1.0).acos();
+        let phi = d[1].atan2(d[0]).rem_euclid(2.0 * pi);
+        let i = ((theta / pi * self.n_theta as f64) as usize).min(self.n_theta - 1);
+        let j = ((phi / (2.0 * pi) * self.n_phi as f64) as usize).min(self.n_phi - 1);
+        self.prob[i * self.n_phi + j] / self.cell_omega(i)
+    }
+}
+
+#[cfg(test)]
+mod sampler_tests {
+    use super::*;
+    use crate::ies::IesFile;
+
+    #[test]
+    fn sampled_flux_matches_the_integral_and_pdf_is_consistent() {
+        let v: Vec<String> = (0..=18).map(|k| format!("{}", k * 10)).collect();
+        let row = |a: f64| -> String {
+            (0..=18)
+                .map(|k| {
+                    format!(
+                        "{}",
+                        10.0 + 1000.0 * (-(k as f64 * 10.0 / 25.0).powi(2)).exp() * (1.0 + 0.3 * a)
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let text = format!(
+            "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 19 3 1 2 0 0 0\n1 1 10\n{}\n0 90 180\n{}\n{}\n{}\n",
+            v.join(" "),
+            row(0.0),
+            row(1.0),
+            row(0.5)
+        );
+        let d = Distribution::new(&IesFile::parse(&text, "s.ies").unwrap());
+        let s = Sampler::new(&d, 180, 72).unwrap();
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 200_000;
+        let mut est = 0.0;
+        for _ in 0..n {
+            let (dir, pdf) = s.sample(rnd(), rnd());
+            assert!((s.pdf(dir) / pdf - 1.0).abs() < 1e-6 || pdf == 0.0);
+            est += d.candela_dir(dir) / pdf;
+        }
+        est /= n as f64;
+        let exact = d.total_lumens();
+        assert!((est / exact - 1.0).abs() < 0.01, "{est} vs {exact}");
+        assert!(Sampler::new(
+            &Distribution {
+                values: vec![vec![0.0; 19]; 3],
+                ..d
+            },
+            8,
+            8
+        )
+        .is_none());
+    }
+}
