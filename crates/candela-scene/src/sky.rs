@@ -245,6 +245,77 @@ impl Sky {
     }
 }
 
+/// The 15 CIE general standard skies (CIE S 011/E:2003, ISO 15469): relative luminance
+/// L/Lz = f(χ) φ(Z) / (f(Zs) φ(0)) with the gradation φ(Z) = 1 + a exp(b / cos Z) and the
+/// scattering indicatrix f(χ) = 1 + c (exp(d χ) − exp(d π/2)) + e cos² χ, χ the angle to the
+/// sun, Z the zenith angle, Zs that of the sun. Type 12 is the CIE clear sky of gensky.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CieGeneralSky {
+    /// Sky type 1 (overcast, steep gradation) to 15 (cloudless turbid, broad corona).
+    pub number: u8,
+    a: f64,
+    b: f64,
+    c: f64,
+    d: f64,
+    e: f64,
+}
+
+/// (a, b, c, d, e) of the 15 types, in the standard's order.
+const CIE_GENERAL: [[f64; 5]; 15] = [
+    [4.0, -0.70, 0.0, -1.0, 0.00],
+    [4.0, -0.70, 2.0, -1.5, 0.15],
+    [1.1, -0.80, 0.0, -1.0, 0.00],
+    [1.1, -0.80, 2.0, -1.5, 0.15],
+    [0.0, -1.00, 0.0, -1.0, 0.00],
+    [0.0, -1.00, 2.0, -1.5, 0.15],
+    [0.0, -1.00, 5.0, -2.5, 0.30],
+    [0.0, -1.00, 10.0, -3.0, 0.45],
+    [-1.0, -0.55, 2.0, -1.5, 0.15],
+    [-1.0, -0.55, 5.0, -2.5, 0.30],
+    [-1.0, -0.55, 10.0, -3.0, 0.45],
+    [-1.0, -0.32, 10.0, -3.0, 0.45],
+    [-1.0, -0.32, 16.0, -3.0, 0.30],
+    [-1.0, -0.15, 16.0, -3.0, 0.30],
+    [-1.0, -0.15, 24.0, -2.8, 0.15],
+];
+
+impl CieGeneralSky {
+    /// Sky type `number` (1–15), `None` otherwise.
+    pub fn new(number: u8) -> Option<CieGeneralSky> {
+        let [a, b, c, d, e] = *CIE_GENERAL.get((number as usize).checked_sub(1)?)?;
+        Some(CieGeneralSky {
+            number,
+            a,
+            b,
+            c,
+            d,
+            e,
+        })
+    }
+
+    fn gradation(&self, cos_z: f64) -> f64 {
+        if cos_z <= 0.0 {
+            // the limit at and below the horizon (b < 0)
+            return 1.0;
+        }
+        1.0 + self.a * (self.b / cos_z).exp()
+    }
+
+    fn indicatrix(&self, chi: f64) -> f64 {
+        1.0 + self.c * ((self.d * chi).exp() - (self.d * PI / 2.0).exp())
+            + self.e * chi.cos().powi(2)
+    }
+
+    /// Luminance relative to the zenith towards unit direction `d` (upper hemisphere) for a
+    /// sun in unit direction `sun`.
+    pub fn relative_luminance(&self, d: [f64; 3], sun: [f64; 3]) -> f64 {
+        let cos_chi = (d[0] * sun[0] + d[1] * sun[1] + d[2] * sun[2]).clamp(-1.0, 1.0);
+        let zs = sun[2].clamp(-1.0, 1.0).acos();
+        self.indicatrix(cos_chi.acos()) * self.gradation(d[2])
+            / (self.indicatrix(zs) * self.gradation(1.0))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -283,6 +354,42 @@ mod tests {
         assert!((s.altitude - (90.0 - 37.8 + 23.44)).abs() < 1.0);
         let n: f64 = s.direction.iter().map(|x| x * x).sum();
         assert!((n - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cie_type_12_is_gensky_clear_and_type_5_is_uniform() {
+        let sun = sun_position(
+            2026,
+            6,
+            21,
+            15.0,
+            &Site {
+                latitude: 45.0,
+                longitude: 10.0,
+                time_zone: 1.0,
+            },
+        );
+        let sky = Sky::gensky(SkyType::Clear, &sun, 2.45, 0.2);
+        let cie12 = CieGeneralSky::new(12).unwrap();
+        let cie5 = CieGeneralSky::new(5).unwrap();
+        assert!(CieGeneralSky::new(0).is_none() && CieGeneralSky::new(16).is_none());
+        for k in 0..200 {
+            let az = k as f64 * 0.7;
+            let el = 0.35 + (k as f64 * 0.37).rem_euclid(1.2);
+            let d = [el.cos() * az.cos(), el.cos() * az.sin(), el.sin()];
+            // skybright.cal blends the ground in with weight (Dz+1.01)^-20 relative to the sky
+            let wa = (d[2] + 1.01f64).powi(10);
+            let wb = (d[2] + 1.01f64).powi(-10);
+            let pure = (sky.radiance(d) * (wa + wb) - wb * sky.ground) / wa;
+            let r = cie12.relative_luminance(d, sky.sun);
+            // skybright.cal rounds 1 - 10 exp(-3 pi/2) = 0.91020 to 0.91: agreement to 1e-3.
+            assert!(
+                (pure / sky.zenith / r - 1.0).abs() < 1e-3,
+                "{d:?}: {} vs {r}",
+                pure / sky.zenith
+            );
+            assert!((cie5.relative_luminance(d, sky.sun) - 1.0).abs() < 1e-12);
+        }
     }
 
     #[test]
