@@ -53,7 +53,7 @@ impl Distribution {
     /// Builds the distribution of a file (stored candela × [`IesFile::candela_scale`]).
     pub fn new(f: &IesFile) -> Distribution {
         let s = f.candela_scale();
-        Distribution {
+        let mut d = Distribution {
             photometric_type: f.photometric_type,
             vertical: f.vertical_angles.clone(),
             horizontal: f.horizontal_angles.clone(),
@@ -62,7 +62,22 @@ impl Distribution {
                 .iter()
                 .map(|r| r.iter().map(|v| v * s).collect())
                 .collect(),
+        };
+        // A type C file without symmetry whose planes stop short of 360 (0..345, say; common
+        // in practice, though LM-63 asks for a closing 360 plane): close the circle with the
+        // 0 plane so that interpolation wraps around.
+        let n = d.horizontal.len();
+        if d.photometric_type == PhotometricType::C
+            && n > 1
+            && d.horizontal[0].abs() < 1e-6
+            && d.horizontal[n - 1] > 180.0 + 1e-6
+            && d.horizontal[n - 1] < 360.0 - 1e-6
+        {
+            d.horizontal.push(360.0);
+            let first = d.values[0].clone();
+            d.values.push(first);
         }
+        d
     }
 
     /// Folds a horizontal angle into the stored range using the lateral symmetry.

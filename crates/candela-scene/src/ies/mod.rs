@@ -653,7 +653,10 @@ impl IesFile {
                 (near(v0, 0.0) || near(v0, 90.0)) && (near(v1, 90.0) || near(v1, 180.0))
                     || nv == 1 && near(v0, 0.0),
                 (near(h0, 0.0)
-                    && (nh == 1 || near(h1, 90.0) || near(h1, 180.0) || near(h1, 360.0)))
+                    && (nh == 1
+                        || near(h1, 90.0)
+                        || near(h1, 180.0)
+                        || (h1 > 180.0 && h1 <= 360.0 + 1e-6)))
                     || (near(h0, 90.0) && near(h1, 270.0)),
             ),
             PhotometricType::A | PhotometricType::B => (

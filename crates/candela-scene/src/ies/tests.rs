@@ -306,3 +306,13 @@ fn eulumdat_symmetries_give_the_same_distribution() {
         })
     ));
 }
+
+#[test]
+fn open_circle_of_planes_wraps_to_the_zero_plane() {
+    let text = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 4 1 2 0 0 0\n1 1 10\n0 90\n0 90 180 270\n10 10\n20 20\n30 30\n40 40\n";
+    let d = Distribution::new(&IesFile::parse(text, "o.ies").unwrap());
+    assert!((d.candela(315.0, 45.0) - 25.0).abs() < 1e-9);
+    assert!((d.candela(-45.0, 45.0) - 25.0).abs() < 1e-9);
+    // mean over the circle of the piecewise-linear plane values is 25 -> 25 * 2 pi over the hemisphere
+    assert!((d.total_lumens() - 25.0 * 2.0 * std::f64::consts::PI).abs() < 1e-9);
+}
