@@ -97,3 +97,35 @@ def test_sky_radiance_vs_skybright(kind, flag, case, candela_bin, radiance_bin):
     rel = np.abs(ours / ref - 1)
     assert rel.max() < 0.01, f"{kind} {case}: worst {rel.max():.2e} at {v[rel.argmax()]}"
     print(f"{kind} {case}: worst rel {rel.max():.2e}")
+
+
+@pytest.mark.parametrize("kind,flag", [("clear", "+s"), ("intermediate", "+i"), ("overcast", "-c"),
+                                       ("uniform", "-u")])
+def test_zenith_ground_and_normalisation_vs_gensky(kind, flag, candela_bin, radiance_bin):
+    """gensky's skyfunc arguments A2 (zenith), A3 (ground) and A4 (normalisation), and the
+    solar radiance of `void light solar`, for 40 daytime cases per sky type."""
+    import json
+
+    rng = np.random.default_rng(5)
+    n = worst = 0
+    while n < 40:
+        lat, lon, tz = PLACES[int(rng.integers(len(PLACES)))]
+        y, m, d = int(rng.integers(1970, 2035)), int(rng.integers(1, 13)), int(rng.integers(1, 29))
+        hour = float(rng.uniform(6, 18))
+        out = gensky(radiance_bin, y, m, d, hour, lat, lon, tz, flag)
+        a = skyfunc_args(out)
+        ours = json.loads(candela_sky(candela_bin, y, m, d, hour, lat, lon, tz, kind))
+        if ours["altitude"] < 2 or "reducing altitude" in out:
+            continue
+        pairs = [(ours["zenith_radiance"], a[1]), (ours["ground_radiance"], a[2])]
+        if len(a) > 3:
+            pairs.append((ours["normalization"], a[3]))
+        if "void light solar" in out:
+            solar = float(out.split("void light solar")[1].split()[3])
+            pairs.append((ours["solar_radiance"], solar))
+        for o, r in pairs:
+            rel = abs(o / r - 1)
+            worst = max(worst, rel)
+            assert rel < 0.01, f"{kind} {y}-{m}-{d} {hour:.3f} {lat},{lon}: ours {o} gensky {r}\n{out}"
+        n += 1
+    print(f"{kind}: zenith/ground/norm/solar worst rel {worst:.2e}")
