@@ -308,6 +308,8 @@ pub enum IesErrorKind {
     },
     #[error("TILT file {0}: {1}")]
     TiltFile(String, String),
+    #[error("{0} more numbers after the candela table: the angle counts do not match the data")]
+    ExtraData(usize),
 }
 
 /// Reads a `TILT=<file>` by name: its resolved path and text, or a message.
@@ -633,6 +635,21 @@ impl IesFile {
                 ));
             }
             candela.push(row);
+        }
+        // Numbers left over mean the counts are wrong; other trailing text (a DOS end-of-file
+        // mark, a stray word) is ignored as ies2rad does.
+        let rest = &t.toks[t.pos..];
+        let extra = rest
+            .iter()
+            .filter(|(tok, _)| tok.parse::<f64>().is_ok())
+            .count();
+        if extra > 0 {
+            let line = rest
+                .iter()
+                .find(|(tok, _)| tok.parse::<f64>().is_ok())
+                .map(|x| x.1)
+                .unwrap_or(1);
+            return Err(err(line, IesErrorKind::ExtraData(extra)));
         }
         if vertical_angles.windows(2).any(|w| w[1] <= w[0]) {
             return Err(err(vline, IesErrorKind::NonMonotonic("vertical")));

@@ -180,6 +180,9 @@ fn errors_name_the_line() {
     ));
     let (_, k) = kind(&ISO.replace("1 1000 1 5 1 1 2", "1 1000 1 -5 1 1 2"));
     assert!(matches!(k, IesErrorKind::BadValue { .. }));
+    let (l, k) = kind(&ISO.replace("400 100\n", "400 100\n7 8\n"));
+    assert_eq!((l, k), (11, IesErrorKind::ExtraData(2)));
+    assert!(IesFile::parse(&format!("{ISO}\u{1a}\n"), "dos.ies").is_ok());
     let (_, k) = kind(&ISO.replace("\n0\n", "\n45\n"));
     assert!(matches!(
         k,
