@@ -16,6 +16,22 @@ pub enum IesCommand {
     /// Candela values: reads `H V` angle pairs (degrees, the file's photometric system)
     /// from standard input, one per line, and prints the interpolated candela for each.
     Eval(IesEvalArgs),
+    /// Write an MGF `ies` entity that places the luminaire (seed App. B: `ies pathname
+    /// [-m multiplier] [transform]`), with the file's photometry in comments.
+    ToMgf(IesToMgfArgs),
+}
+
+/// Options of `candela ies to-mgf`.
+#[derive(Debug, Args)]
+pub struct IesToMgfArgs {
+    /// IES LM-63 file (checked by reading it; written as given, relative to the MGF file).
+    file: PathBuf,
+    /// Candela multiplier (`-m`).
+    #[arg(short = 'm', long)]
+    multiplier: Option<f64>,
+    /// MGF transform arguments after `--` (e.g. `-- -rz 90 -t 1 2 2.7`).
+    #[arg(last = true, allow_hyphen_values = true)]
+    xform: Vec<String>,
 }
 
 /// Options of `candela ies eval`.
@@ -40,7 +56,36 @@ pub fn run_ies(cmd: IesCommand) -> Result<()> {
     match cmd {
         IesCommand::Info(a) => info(a),
         IesCommand::Eval(a) => eval(a),
+        IesCommand::ToMgf(a) => to_mgf(a),
     }
+}
+
+fn to_mgf(a: IesToMgfArgs) -> Result<()> {
+    let f = IesFile::read_any(&a.file)?;
+    let d = Distribution::new(&f);
+    let name = a.file.display().to_string();
+    if name.chars().any(char::is_whitespace) {
+        anyhow::bail!("{name}: MGF cannot name a file with white space in its path");
+    }
+    println!("# candela ies to-mgf {name}");
+    println!(
+        "# {} type {:?}, {:.2} lm computed, max {:.2} cd, opening {}",
+        f.version,
+        f.photometric_type,
+        d.total_lumens() * a.multiplier.unwrap_or(1.0),
+        d.max_candela() * a.multiplier.unwrap_or(1.0),
+        f.shape().name()
+    );
+    let mut line = format!("ies {name}");
+    if let Some(m) = a.multiplier {
+        line.push_str(&format!(" -m {m}"));
+    }
+    for x in &a.xform {
+        line.push(' ');
+        line.push_str(x);
+    }
+    println!("{line}");
+    Ok(())
 }
 
 fn eval(a: IesEvalArgs) -> Result<()> {

@@ -109,3 +109,35 @@ fn sky_prints_sun_and_zenith_luminance() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("YYYY-MM-DD"));
 }
+
+#[test]
+fn to_mgf_writes_an_ies_entity() {
+    let d = scratch("mgf");
+    std::fs::write(d.join("a.ies"), FILE.replace("TILT=lamp.tlt", "TILT=NONE")).unwrap();
+    let out = candela(&[
+        "ies",
+        "to-mgf",
+        "-m",
+        "2",
+        p(&d.join("a.ies")),
+        "--",
+        "-rz",
+        "90",
+        "-t",
+        "1",
+        "2",
+        "2.7",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap();
+    assert_eq!(
+        last,
+        format!("ies {} -m 2 -rz 90 -t 1 2 2.7", p(&d.join("a.ies")))
+    );
+    assert!(text.contains("1256.64 lm computed"), "{text}");
+}
