@@ -43,7 +43,7 @@ enum Command {
     Merge(photo_cmds::MergeArgs),
     /// Recover a camera response curve from bracketed exposures and save it as .rsp.
     Response(photo_cmds::ResponseArgs),
-    /// Luminaire photometry: read IES LM-63 files.
+    /// Luminaire photometry: IES LM-63 and EULUMDAT files.
     #[command(subcommand)]
     Ies(scene_cmds::IesCommand),
     /// Sun position and CIE sky for a date, time and place (as gensky).
