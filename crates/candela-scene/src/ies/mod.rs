@@ -84,6 +84,28 @@ pub struct TiltData {
     pub factors: Vec<f64>,
 }
 
+impl TiltData {
+    /// Output factor at a lamp tilt of `angle` degrees: linear between the tabulated
+    /// angles, the end values beyond them (1 when the table is empty).
+    pub fn factor(&self, angle: f64) -> f64 {
+        let n = self.angles.len().min(self.factors.len());
+        if n == 0 {
+            return 1.0;
+        }
+        if angle <= self.angles[0] {
+            return self.factors[0];
+        }
+        if angle >= self.angles[n - 1] {
+            return self.factors[n - 1];
+        }
+        let j = self.angles[..n]
+            .partition_point(|&a| a <= angle)
+            .clamp(1, n - 1);
+        let t = (angle - self.angles[j - 1]) / (self.angles[j] - self.angles[j - 1]);
+        self.factors[j - 1] + t * (self.factors[j] - self.factors[j - 1])
+    }
+}
+
 /// Where the TILT data came from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Tilt {

@@ -109,6 +109,8 @@ fn tilt_include_and_file() {
     let f = IesFile::parse(text, "t.ies").unwrap();
     let Tilt::Include(t) = &f.tilt else { panic!() };
     assert_eq!(t.factors, vec![1.0, 0.9, 0.8]);
+    assert!((t.factor(22.5) - 0.95).abs() < 1e-12);
+    assert_eq!((t.factor(-5.0), t.factor(120.0)), (1.0, 0.8));
     let text2 = text.replace(
         "TILT=INCLUDE\n1\n3\n0 45 90\n1 0.9 0.8\n",
         "TILT=lamp.tlt\n",
