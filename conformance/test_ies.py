@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -186,7 +187,7 @@ def evaluate(candela_bin, ies, h, v):
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_flux_and_candela_vs_ies2rad(name, candela_bin, radiance_bin, tmp_path):
     header, v, h, dims, units, extra = CASES[name]
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # stable across runs
     v = [float(x) for x in v]
     h = [float(x) for x in h]
     table = smooth_table(rng, v, h)
