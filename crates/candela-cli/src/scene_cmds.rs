@@ -1,0 +1,364 @@
+//! `candela ies ...` (luminaire photometry, IES LM-63 and EULUMDAT) and `candela sky`
+//! (sun position and CIE skies).
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use candela_scene::ies::{dist::Distribution, IesFile, PhotometricType, Tilt};
+use clap::{Args, Subcommand};
+
+/// Subcommands of `candela ies`.
+#[derive(Debug, Subcommand)]
+pub enum IesCommand {
+    /// Describe an IES file: version, type, lumens (rated and integrated), beam and field
+    /// angles, maximum candela.
+    Info(IesInfoArgs),
+    /// Candela values: reads `H V` angle pairs (degrees, the file's photometric system)
+    /// from standard input, one per line, and prints the interpolated candela for each.
+    Eval(IesEvalArgs),
+    /// Write an MGF `ies` entity that places the luminaire (seed App. B: `ies pathname
+    /// [-m multiplier] [transform]`), with the file's photometry in comments.
+    ToMgf(IesToMgfArgs),
+}
+
+/// Options of `candela ies to-mgf`.
+#[derive(Debug, Args)]
+pub struct IesToMgfArgs {
+    /// IES LM-63 file (checked by reading it; written as given, relative to the MGF file).
+    file: PathBuf,
+    /// Candela multiplier (`-m`).
+    #[arg(short = 'm', long)]
+    multiplier: Option<f64>,
+    /// MGF transform arguments after `--` (e.g. `-- -rz 90 -t 1 2 2.7`).
+    #[arg(last = true, allow_hyphen_values = true)]
+    xform: Vec<String>,
+}
+
+/// Options of `candela ies eval`.
+#[derive(Debug, Args)]
+pub struct IesEvalArgs {
+    /// IES LM-63 file.
+    file: PathBuf,
+}
+
+/// Options of `candela ies info`.
+#[derive(Debug, Args)]
+pub struct IesInfoArgs {
+    /// IES LM-63 file.
+    file: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `candela ies`.
+pub fn run_ies(cmd: IesCommand) -> Result<()> {
+    match cmd {
+        IesCommand::Info(a) => info(a),
+        IesCommand::Eval(a) => eval(a),
+        IesCommand::ToMgf(a) => to_mgf(a),
+    }
+}
+
+fn to_mgf(a: IesToMgfArgs) -> Result<()> {
+    let f = IesFile::read_any(&a.file)?;
+    let d = Distribution::new(&f);
+    let name = a.file.display().to_string();
+    if name.chars().any(char::is_whitespace) {
+        anyhow::bail!("{name}: MGF cannot name a file with white space in its path");
+    }
+    println!("# candela ies to-mgf {name}");
+    println!(
+        "# {} type {:?}, {:.2} lm computed, max {:.2} cd, opening {}",
+        f.version,
+        f.photometric_type,
+        d.total_lumens() * a.multiplier.unwrap_or(1.0),
+        d.max_candela() * a.multiplier.unwrap_or(1.0),
+        f.shape().name()
+    );
+    let mut line = format!("ies {name}");
+    if let Some(m) = a.multiplier {
+        line.push_str(&format!(" -m {m}"));
+    }
+    for x in &a.xform {
+        line.push(' ');
+        line.push_str(x);
+    }
+    println!("{line}");
+    Ok(())
+}
+
+fn eval(a: IesEvalArgs) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let d = Distribution::new(&IesFile::read_any(&a.file)?);
+    let stdin = std::io::stdin();
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for (n, line) in stdin.lock().lines().enumerate() {
+        let line = line?;
+        let v: Vec<&str> = line.split_whitespace().collect();
+        if v.is_empty() {
+            continue;
+        }
+        let parse = |s: &str| {
+            s.parse::<f64>()
+                .map_err(|_| anyhow::anyhow!("stdin:{}: not an angle: {s:?}", n + 1))
+        };
+        if v.len() != 2 {
+            anyhow::bail!("stdin:{}: expected two angles `H V`, got {line:?}", n + 1);
+        }
+        writeln!(out, "{}", d.candela(parse(v[0])?, parse(v[1])?))?;
+    }
+    Ok(())
+}
+
+fn info(a: IesInfoArgs) -> Result<()> {
+    let f = IesFile::read_any(&a.file)?;
+    let d = Distribution::new(&f);
+    let lumens = d.total_lumens();
+    let (p0, p1) = (d.spread(0.0), d.spread(90.0));
+    let ptype = match f.photometric_type {
+        PhotometricType::C => "C",
+        PhotometricType::B => "B",
+        PhotometricType::A => "A",
+    };
+    let tilt = match &f.tilt {
+        Tilt::None => "NONE".to_string(),
+        Tilt::Include(_) => "INCLUDE".to_string(),
+        Tilt::File(p, _) => p.display().to_string(),
+    };
+    let units = match f.units {
+        candela_scene::ies::Units::Feet => "feet",
+        candela_scene::ies::Units::Meters => "meters",
+    };
+    let plane_names = match f.photometric_type {
+        PhotometricType::C => ("C0-180", "C90-270"),
+        _ => ("horizontal", "vertical"),
+    };
+    if a.json {
+        let v = serde_json::json!({
+            "file": a.file.display().to_string(),
+            "version": f.version.to_string(),
+            "photometric_type": ptype,
+            "tilt": tilt,
+            "lamps": f.lamps,
+            "lamp_lumens": f.lamp_lumens(),
+            "multiplier": f.multiplier,
+            "ballast_factor": f.ballast_factor,
+            "ballast_lamp_factor": f.ballast_lamp_factor,
+            "candela_scale": f.candela_scale(),
+            "input_watts": f.input_watts,
+            "units": units,
+            "width": f.width, "length": f.length, "height": f.height,
+            "shape": f.shape().name(),
+            "vertical_angles": f.vertical_angles.len(),
+            "horizontal_angles": f.horizontal_angles.len(),
+            "computed_lumens": lumens,
+            "max_candela": d.max_candela(),
+            "beam_angle": [p0.beam, p1.beam],
+            "field_angle": [p0.field, p1.field],
+            "planes": [plane_names.0, plane_names.1],
+            "keywords": f.keywords.iter().map(|(k, v)| serde_json::json!([k, v])).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("file:              {}", a.file.display());
+    println!("version:           {}", f.version);
+    for (k, v) in &f.keywords {
+        if !k.is_empty() {
+            println!("  [{k}] {}", v.replace('\n', " / "));
+        }
+    }
+    println!("photometric type:  {ptype}");
+    println!("tilt:              {tilt}");
+    println!(
+        "angles:            {} vertical x {} horizontal",
+        f.vertical_angles.len(),
+        f.horizontal_angles.len()
+    );
+    println!(
+        "opening:           {} ({} x {} x {} {units})",
+        f.shape().name(),
+        f.width,
+        f.length,
+        f.height
+    );
+    match f.lamp_lumens() {
+        Some(l) => println!("lamp lumens:       {l} ({} lamps)", f.lamps),
+        None => println!("lamp lumens:       absolute photometry"),
+    }
+    println!(
+        "multipliers:       {} x ballast {} x ballast-lamp {} = {}",
+        f.multiplier,
+        f.ballast_factor,
+        f.ballast_lamp_factor,
+        f.candela_scale()
+    );
+    println!("input watts:       {}", f.input_watts);
+    println!("computed lumens:   {lumens:.2}");
+    if let Some(l) = f.lamp_lumens() {
+        println!("efficiency:        {:.1} %", 100.0 * lumens / l);
+    }
+    println!("max candela:       {:.2}", d.max_candela());
+    println!(
+        "beam angle (50%):  {:.2} ({}), {:.2} ({})",
+        p0.beam, plane_names.0, p1.beam, plane_names.1
+    );
+    println!(
+        "field angle (10%): {:.2} ({}), {:.2} ({})",
+        p0.field, plane_names.0, p1.field, plane_names.1
+    );
+    Ok(())
+}
+
+/// Options of `candela sky`.
+#[derive(Debug, Args)]
+pub struct SkyArgs {
+    /// Date, YYYY-MM-DD.
+    #[arg(long)]
+    date: String,
+    /// Local standard time, HH:MM or decimal hours.
+    #[arg(long)]
+    time: String,
+    /// Latitude, degrees north.
+    #[arg(long, allow_hyphen_values = true)]
+    lat: f64,
+    /// Longitude, degrees east (west negative).
+    #[arg(long, allow_hyphen_values = true)]
+    lon: f64,
+    /// Time zone of the clock, hours east of Greenwich (e.g. -8).
+    #[arg(long, allow_hyphen_values = true)]
+    tz: f64,
+    /// Sky type: clear, intermediate, overcast or uniform.
+    #[arg(long = "type", default_value = "clear")]
+    kind: String,
+    /// Linke-style turbidity of gensky's clear-sky zenith formula.
+    #[arg(long, default_value_t = 2.45)]
+    turbidity: f64,
+    /// Ground reflectance.
+    #[arg(long, default_value_t = 0.2)]
+    ground_reflectance: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Read `dx dy dz` directions (x east, y north, z up) from standard input and print
+    /// the sky radiance (W/sr/m², Radiance units) for each.
+    #[arg(long)]
+    eval: bool,
+}
+
+fn parse_date(s: &str) -> Result<(i32, u32, u32)> {
+    let p: Vec<&str> = s.split('-').collect();
+    let bad = || anyhow::anyhow!("--date {s:?}: expected YYYY-MM-DD");
+    if p.len() != 3 {
+        return Err(bad());
+    }
+    let (y, m, d) = (
+        p[0].parse::<i32>().map_err(|_| bad())?,
+        p[1].parse::<u32>().map_err(|_| bad())?,
+        p[2].parse::<u32>().map_err(|_| bad())?,
+    );
+    if !(1..=12).contains(&m) || !(1..=31).contains(&d) {
+        return Err(bad());
+    }
+    Ok((y, m, d))
+}
+
+fn parse_time(s: &str) -> Result<f64> {
+    let bad = || anyhow::anyhow!("--time {s:?}: expected HH:MM or decimal hours");
+    let h = match s.split_once(':') {
+        Some((h, m)) => {
+            h.parse::<f64>().map_err(|_| bad())? + m.parse::<f64>().map_err(|_| bad())? / 60.0
+        }
+        None => s.parse::<f64>().map_err(|_| bad())?,
+    };
+    if !(0.0..=24.0).contains(&h) {
+        return Err(bad());
+    }
+    Ok(h)
+}
+
+/// Runs `candela sky`.
+pub fn run_sky(a: SkyArgs) -> Result<()> {
+    use candela_scene::sky::{sun_position, Site, Sky, SkyType};
+    let (y, m, d) = parse_date(&a.date)?;
+    let hour = parse_time(&a.time)?;
+    let kind = match a.kind.as_str() {
+        "clear" => SkyType::Clear,
+        "intermediate" => SkyType::Intermediate,
+        "overcast" => SkyType::Overcast,
+        "uniform" => SkyType::Uniform,
+        k => anyhow::bail!("--type {k:?}: expected clear, intermediate, overcast or uniform"),
+    };
+    let site = Site {
+        latitude: a.lat,
+        longitude: a.lon,
+        time_zone: a.tz,
+    };
+    let sun = sun_position(y, m, d, hour, &site);
+    let sky = Sky::gensky(kind, &sun, a.turbidity, a.ground_reflectance);
+    if a.eval {
+        use std::io::{BufRead, Write};
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        for (n, line) in std::io::stdin().lock().lines().enumerate() {
+            let line = line?;
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(|t| t.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("stdin:{}: not a direction: {line:?}", n + 1))?;
+            if v.is_empty() {
+                continue;
+            }
+            if v.len() != 3 {
+                anyhow::bail!("stdin:{}: expected `dx dy dz`", n + 1);
+            }
+            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            writeln!(
+                out,
+                "{}",
+                sky.radiance([v[0] / len, v[1] / len, v[2] / len])
+            )?;
+        }
+        return Ok(());
+    }
+    if a.json {
+        let v = serde_json::json!({
+            "solar_position_algorithm": "Michalsky 1988 (Astronomical Almanac low precision), as gensky -y",
+            "altitude": sun.altitude,
+            "azimuth_from_south_west_positive": sun.azimuth,
+            "direction": sun.direction,
+            "declination": sun.declination,
+            "solar_time": sun.solar_time,
+            "sky": a.kind,
+            "zenith_luminance_cd_m2": sky.zenith_luminance,
+            "zenith_radiance": sky.zenith,
+            "ground_radiance": sky.ground,
+            "normalization": sky.norm,
+            "solar_radiance": sky.solar_radiance,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("solar position:    Michalsky (1988) almanac algorithm, as gensky -y");
+    println!("local solar time:  {:.3} h", sun.solar_time);
+    println!("declination:       {:.4} deg", sun.declination);
+    println!(
+        "sun altitude:      {:.4} deg, azimuth {:.4} deg (from south, west positive)",
+        sun.altitude, sun.azimuth
+    );
+    println!(
+        "sun direction:     {:.6} {:.6} {:.6} (x east, y north, z up)",
+        sun.direction[0], sun.direction[1], sun.direction[2]
+    );
+    println!("sky:               CIE {}", a.kind);
+    println!(
+        "zenith luminance:  {:.1} cd/m2 (radiance {:.4e} W/sr/m2 at 203 lm/W)",
+        sky.zenith_luminance, sky.zenith
+    );
+    println!("ground radiance:   {:.4e} W/sr/m2", sky.ground);
+    if let Some(s) = sky.solar_radiance {
+        println!("solar radiance:    {s:.4e} W/sr/m2");
+    }
+    Ok(())
+}
