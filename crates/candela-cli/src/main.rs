@@ -10,6 +10,7 @@ mod falsecolor_cmd;
 mod image_cmds;
 mod mgf_cmds;
 mod photo_cmds;
+mod scene_cmds;
 mod tonemap_cmds;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +44,11 @@ enum Command {
     Merge(photo_cmds::MergeArgs),
     /// Recover a camera response curve from bracketed exposures and save it as .rsp.
     Response(photo_cmds::ResponseArgs),
+    /// Luminaire photometry: IES LM-63 and EULUMDAT files.
+    #[command(subcommand)]
+    Ies(scene_cmds::IesCommand),
+    /// Sun position and CIE sky for a date, time and place (as gensky).
+    Sky(scene_cmds::SkyArgs),
     /// MGF scene files: statistics, filtering to entity subsets (mgfilt).
     #[command(subcommand)]
     Mgf(mgf_cmds::MgfCommand),
@@ -75,6 +81,8 @@ fn main() {
         Command::Falsecolor(args) => falsecolor_cmd::run(args),
         Command::Merge(args) => photo_cmds::merge(args),
         Command::Response(args) => photo_cmds::response(args),
+        Command::Ies(cmd) => scene_cmds::run_ies(cmd),
+        Command::Sky(args) => scene_cmds::run_sky(args),
         Command::Mgf(cmd) => mgf_cmds::run(cmd),
     };
     if let Err(err) = result {
