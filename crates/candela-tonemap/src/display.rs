@@ -56,6 +56,32 @@ pub fn white_balanced_matrix(src: &Colorimetry, dst: &Colorimetry) -> Result<Mat
     Ok(from_xyz.mul(&adapt).mul(&to_xyz))
 }
 
+/// Radiance's white balance between colorimetries (`comprgb2rgbWBmat`): as
+/// [`white_balanced_matrix`] but with the Sharp matrix and the four-decimal inverse
+/// Radiance tabulates beside it (`vkmat`, `ivkmat` in spec_rgb.c), so that values agree
+/// with pcond's to the last digit.
+pub fn radiance_white_balanced_matrix(src: &Colorimetry, dst: &Colorimetry) -> Result<Mat3> {
+    const VK: Mat3 = Mat3([
+        [1.2694, -0.0988, -0.1706],
+        [-0.8364, 1.8006, 0.0357],
+        [0.0297, -0.0315, 1.0018],
+    ]);
+    const IVK: Mat3 = Mat3([
+        [0.8156, 0.0472, 0.1372],
+        [0.3791, 0.5769, 0.0440],
+        [-0.0123, 0.0167, 0.9955],
+    ]);
+    let to_xyz = src.to_xyz_matrix()?;
+    let from_xyz = dst.to_xyz_matrix()?.inverse()?;
+    let (ws, wd) = (white_of(src), white_of(dst));
+    if ws.iter().zip(&wd).all(|(a, b)| (a - b).abs() < 1e-4) {
+        return Ok(from_xyz.mul(&to_xyz));
+    }
+    let (s, d) = (VK.apply(ws), VK.apply(wd));
+    let gain = Mat3::diag([d[0] / s[0], d[1] / s[1], d[2] / s[2]]);
+    Ok(from_xyz.mul(&IVK).mul(&gain).mul(&VK).mul(&to_xyz))
+}
+
 /// Clip an RGB colour into the unit cube by desaturating toward the grey of the same
 /// luminance `y` (computed from the colour clipped to the cube first, which keeps
 /// saturated colours from turning white); black below 0, white above 1.

@@ -33,7 +33,8 @@ pub struct Constants {
     /// Scotopic luminance estimate for RGB pictures.
     pub scotopic: ScotopicModel,
     /// Radiance 6 pcond's histogram: 16 random single-pixel samples per foveal sample
-    /// added at equal total weight, and trimming stopped at 2.5 % of the current total.
+    /// added at equal total weight, trimming stopped at 2.5 % of the current total, and
+    /// luminance taken after adapting the picture's white to equal energy.
     pub radiance_histogram: bool,
 }
 
@@ -276,7 +277,14 @@ pub fn histogram_adjust_calibrated(
         img.colorimetry
     };
     let to_xyz = colorimetry.to_xyz_matrix()?;
-    let k = to_xyz.0[1];
+    // Luminance is the picture's physical Y. pcond first adapts RGB of a non-equal-energy
+    // white to equal energy (von Kries in Sharp RGB) and takes Y after that; the Radiance
+    // constants do the same.
+    let k = if opts.constants.radiance_histogram {
+        crate::display::radiance_white_balanced_matrix(&colorimetry, &Colorimetry::Xyz)?.0[1]
+    } else {
+        to_xyz.0[1]
+    };
     let lum =
         move |c: [f32; 3]| (k[0] * c[0] as f64 + k[1] * c[1] as f64 + k[2] * c[2] as f64) * cdu;
     let clock = std::time::Instant::now();
@@ -430,8 +438,18 @@ pub fn histogram_adjust_calibrated(
             colorimetry == Colorimetry::Xyz,
         )
     });
-    let to_display = white_balanced_matrix(&colorimetry, &display.colorimetry)?;
-    let y_row = display.colorimetry.luminance_coefficients()?;
+    let to_display = if opts.constants.radiance_histogram {
+        crate::display::radiance_white_balanced_matrix(&colorimetry, &display.colorimetry)?
+    } else {
+        white_balanced_matrix(&colorimetry, &display.colorimetry)?
+    };
+    // The grey a gamut clip desaturates toward: the display's luminance; pcond weighs it
+    // with the Radiance standard primaries whatever the display (its `bright()`).
+    let y_row = if opts.constants.radiance_histogram {
+        Colorimetry::radiance().luminance_coefficients()?
+    } else {
+        display.colorimetry.luminance_coefficients()?
+    };
     let table = map.as_ref().map(|m| m.multiplier_table(cdu));
 
     lap("mapping and acuity set-up", &mut timings);
