@@ -32,10 +32,12 @@ pub struct Constants {
     pub veil_share: f64,
     /// Scotopic luminance estimate for RGB pictures.
     pub scotopic: ScotopicModel,
-    /// Radiance 6 pcond's histogram: 16 random single-pixel samples per foveal sample
-    /// added at equal total weight, trimming stopped at 2.5 % of the current total, and
-    /// luminance taken after adapting the picture's white to equal energy.
-    pub radiance_histogram: bool,
+    /// Radiance 6 pcond's choices beyond the paper: 16 random single-pixel samples per
+    /// foveal sample in the histogram at equal total weight, trimming stopped at 2.5 % of
+    /// the current total, luminance taken after adapting the picture's white to equal
+    /// energy with Radiance's tabulated Sharp matrices (also for the display matrix), and
+    /// the gamut-clip grey weighed with the Radiance standard primaries.
+    pub pcond_compatible: bool,
 }
 
 impl Constants {
@@ -43,13 +45,13 @@ impl Constants {
     pub const PAPER: Constants = Constants {
         veil_share: veil::PAPER_VEIL_SHARE,
         scotopic: ScotopicModel::PaperXyz,
-        radiance_histogram: false,
+        pcond_compatible: false,
     };
     /// Radiance pcond's values.
     pub const RADIANCE: Constants = Constants {
         veil_share: veil::RADIANCE_VEIL_SHARE,
         scotopic: ScotopicModel::RadianceRgb,
-        radiance_histogram: true,
+        pcond_compatible: true,
     };
 }
 
@@ -280,7 +282,7 @@ pub fn histogram_adjust_calibrated(
     // Luminance is the picture's physical Y. pcond first adapts RGB of a non-equal-energy
     // white to equal energy (von Kries in Sharp RGB) and takes Y after that; the Radiance
     // constants do the same.
-    let k = if opts.constants.radiance_histogram {
+    let k = if opts.constants.pcond_compatible {
         crate::display::radiance_white_balanced_matrix(&colorimetry, &Colorimetry::Xyz)?.0[1]
     } else {
         to_xyz.0[1]
@@ -321,7 +323,7 @@ pub fn histogram_adjust_calibrated(
     let mut rng = Drand48::default();
     let mut hist_of = |fov: &FovealImage| {
         let lw: Vec<f64> = fov.data.iter().map(|&c| lum(c)).collect();
-        let points = if opts.constants.radiance_histogram {
+        let points = if opts.constants.pcond_compatible {
             point_samples::draw(&rgb, w, h, fw * fh * 16, &mut rng, lum)
         } else {
             Vec::new()
@@ -398,7 +400,7 @@ pub fn histogram_adjust_calibrated(
     let map = if applied.linear {
         None
     } else {
-        let m = BrightnessMap::build_with(&hist, range, ceiling, opts.constants.radiance_histogram);
+        let m = BrightnessMap::build_with(&hist, range, ceiling, opts.constants.pcond_compatible);
         if m.is_none() {
             applied.linear = true;
             notes.push("no compression needed: linear mapping".into());
@@ -438,14 +440,14 @@ pub fn histogram_adjust_calibrated(
             colorimetry == Colorimetry::Xyz,
         )
     });
-    let to_display = if opts.constants.radiance_histogram {
+    let to_display = if opts.constants.pcond_compatible {
         crate::display::radiance_white_balanced_matrix(&colorimetry, &display.colorimetry)?
     } else {
         white_balanced_matrix(&colorimetry, &display.colorimetry)?
     };
     // The grey a gamut clip desaturates toward: the display's luminance; pcond weighs it
     // with the Radiance standard primaries whatever the display (its `bright()`).
-    let y_row = if opts.constants.radiance_histogram {
+    let y_row = if opts.constants.pcond_compatible {
         Colorimetry::radiance().luminance_coefficients()?
     } else {
         display.colorimetry.luminance_coefficients()?
