@@ -10,6 +10,7 @@ mod falsecolor_cmd;
 mod image_cmds;
 mod mgf_cmds;
 mod photo_cmds;
+mod render_cmds;
 mod scene_cmds;
 mod tonemap_cmds;
 
@@ -52,6 +53,11 @@ enum Command {
     /// MGF scene files: statistics, filtering to entity subsets (mgfilt).
     #[command(subcommand)]
     Mgf(mgf_cmds::MgfCommand),
+    /// Render an MGF scene to an HDR picture in physical units (path tracing, IES
+    /// luminaires, CIE sky; Radiance view options).
+    Render(render_cmds::RenderArgs),
+    /// Radiance or irradiance at points read from standard input (like rtrace).
+    Trace(render_cmds::TraceArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -66,7 +72,7 @@ fn restore_default_sigpipe() {
 
 fn main() {
     restore_default_sigpipe();
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(render_cmds::gather_view_options(std::env::args().collect()));
     let result = match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Color(cmd) => color::run(cmd),
@@ -84,6 +90,8 @@ fn main() {
         Command::Ies(cmd) => scene_cmds::run_ies(cmd),
         Command::Sky(args) => scene_cmds::run_sky(args),
         Command::Mgf(cmd) => mgf_cmds::run(cmd),
+        Command::Render(args) => render_cmds::run_render(args),
+        Command::Trace(args) => render_cmds::run_trace(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

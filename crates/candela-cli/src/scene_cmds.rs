@@ -247,7 +247,7 @@ pub struct SkyArgs {
     eval: bool,
 }
 
-fn parse_date(s: &str) -> Result<(i32, u32, u32)> {
+pub(crate) fn parse_date(s: &str) -> Result<(i32, u32, u32)> {
     let p: Vec<&str> = s.split('-').collect();
     let bad = || anyhow::anyhow!("--date {s:?}: expected YYYY-MM-DD");
     if p.len() != 3 {
@@ -264,7 +264,7 @@ fn parse_date(s: &str) -> Result<(i32, u32, u32)> {
     Ok((y, m, d))
 }
 
-fn parse_time(s: &str) -> Result<f64> {
+pub(crate) fn parse_time(s: &str) -> Result<f64> {
     let bad = || anyhow::anyhow!("--time {s:?}: expected HH:MM or decimal hours");
     let h = match s.split_once(':') {
         Some((h, m)) => {

@@ -227,6 +227,8 @@ pub struct State {
     pub objects: Vec<String>,
     /// Transform stack, outermost first.
     pub xf: Vec<XfLevel>,
+    /// Directory of the file being read (what `i` and `ies` paths are relative to).
+    pub file_dir: std::path::PathBuf,
     clock: u64,
 }
 

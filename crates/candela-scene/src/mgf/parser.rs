@@ -78,7 +78,7 @@ impl<H: Handler> Parser<H> {
     pub fn load(&mut self, path: &Path) -> Result<()> {
         self.open(path)?;
         let r = self.run_file(0);
-        self.files.pop();
+        self.pop_file();
         r
     }
 
@@ -91,8 +91,14 @@ impl<H: Handler> Parser<H> {
             Box::new(Cursor::new(text.as_bytes().to_vec())),
         );
         let r = self.run_file(0);
-        self.files.pop();
+        self.pop_file();
         r
+    }
+
+    /// Leaves the innermost open file.
+    fn pop_file(&mut self) {
+        self.files.pop();
+        self.state.file_dir = self.files.last().map(|f| f.dir.clone()).unwrap_or_default();
     }
 
     fn push_source(
@@ -102,6 +108,7 @@ impl<H: Handler> Parser<H> {
         canon: Option<PathBuf>,
         src: Box<dyn Source>,
     ) {
+        self.state.file_dir = dir.clone();
         self.files.push(FileCtx {
             name: name.to_string(),
             dir,
@@ -366,13 +373,13 @@ impl<H: Handler> Parser<H> {
             let mut xf = vec!["xf"];
             xf.extend_from_slice(&args[2..]);
             if let Err(e) = self.dispatch(&xf) {
-                self.files.pop();
+                self.pop_file();
                 return Err(e);
             }
             extra = 1;
         }
         let r = self.run_file(extra);
-        self.files.pop();
+        self.pop_file();
         r.map_err(|inner| MgfError {
             inner: Some(Box::new(inner)),
             ..MgfError::with_text(ErrorKind::Include, args[1])

@@ -1,0 +1,528 @@
+//! `candela render` and `candela trace`: path-traced pictures and rtrace-style point
+//! queries of MGF scenes, with Radiance view options and an optional CIE sky.
+
+use anyhow::{bail, Context, Result};
+use candela_image::io::WriteSpec;
+use candela_image::view::View;
+use candela_render::integrator::{irradiance, radiance, Settings};
+use candela_render::math::{Ray, V3};
+use candela_render::sampler::{pixel_seed, Sampler};
+use candela_render::{ColourChoice, LoadOptions, RenderOptions, Scene};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// View options taken out of the command line before clap sees it (they are
+/// Radiance-style multi-word options such as `-vp 1 2 3`).
+pub const VIEW_ARG: &str = "--view-words";
+
+/// Words each Radiance view option takes after it.
+fn view_option_arity(word: &str) -> Option<usize> {
+    match word {
+        "-vtv" | "-vtl" | "-vth" | "-vta" | "-vtc" | "-vts" => Some(0),
+        "-vp" | "-vd" | "-vu" => Some(3),
+        "-vh" | "-vv" | "-vs" | "-vl" | "-vo" | "-va" | "-vf" => Some(1),
+        _ => None,
+    }
+}
+
+/// Moves Radiance view options of `render`/`trace` into one `--view-words` argument.
+pub fn gather_view_options(args: Vec<String>) -> Vec<String> {
+    if !matches!(args.get(1).map(String::as_str), Some("render")) {
+        return args;
+    }
+    let mut out = Vec::with_capacity(args.len());
+    let mut words: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < args.len() {
+        match view_option_arity(&args[i]) {
+            Some(k) if i > 1 => {
+                let end = (i + 1 + k).min(args.len());
+                words.extend(args[i..end].iter().cloned());
+                i = end;
+            }
+            _ => {
+                out.push(args[i].clone());
+                i += 1;
+            }
+        }
+    }
+    if !words.is_empty() {
+        out.push(format!("{VIEW_ARG}={}", words.join(" ")));
+    }
+    out
+}
+
+/// Builds a view from Radiance view words, reading `-vf` files in place.
+pub fn parse_view(words: &str, base: Option<View>) -> Result<View> {
+    let mut view = base.unwrap_or_default();
+    let w: Vec<&str> = words.split_whitespace().collect();
+    let mut i = 0;
+    while i < w.len() {
+        if w[i] == "-vf" {
+            let file = w.get(i + 1).context("-vf needs a file name")?;
+            let text =
+                std::fs::read_to_string(file).with_context(|| format!("view file {file}"))?;
+            let words: Vec<&str> = text.split_whitespace().collect();
+            view.apply_options(&words)
+                .with_context(|| format!("view file {file}"))?;
+            i += 2;
+            continue;
+        }
+        match view.apply_option(&w[i..])? {
+            Some(k) => i += k,
+            None => bail!("not a view option: {}", w[i]),
+        }
+    }
+    Ok(view)
+}
+
+/// Scene, sky and colour options shared by `render` and `trace`.
+#[derive(Debug, Args, Clone)]
+pub struct SceneArgs {
+    /// The MGF scene (metres; `ies` and `i` paths relative to it).
+    pub scene: PathBuf,
+    /// Add a CIE sky with sun as gensky makes it: clear, intermediate, overcast or
+    /// uniform (needs --date, --time, --lat, --lon, --tz).
+    #[arg(long)]
+    pub sky: Option<String>,
+    /// Date for the sky, YYYY-MM-DD.
+    #[arg(long)]
+    pub date: Option<String>,
+    /// Local standard time for the sky, HH:MM or decimal hours.
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Latitude, degrees north.
+    #[arg(long, allow_hyphen_values = true)]
+    pub lat: Option<f64>,
+    /// Longitude, degrees east (west negative).
+    #[arg(long, allow_hyphen_values = true)]
+    pub lon: Option<f64>,
+    /// Time zone of the clock, hours east of Greenwich.
+    #[arg(long, allow_hyphen_values = true)]
+    pub tz: Option<f64>,
+    /// Turbidity of the clear sky's zenith formula.
+    #[arg(long, default_value_t = 2.45)]
+    pub turbidity: f64,
+    /// Ground reflectance for the sky's ground glow.
+    #[arg(long, default_value_t = 0.2)]
+    pub ground_reflectance: f64,
+    /// Rendering space every spectrum is prefiltered into (seed App. C): sharp, srgb
+    /// or xyz.
+    #[arg(long, default_value = "sharp")]
+    pub space: String,
+    /// Dominant illuminant to prefilter for (A, D65, F2, 3000K, ...); default: D65
+    /// with a sky, else the emitters' flux-weighted mix.
+    #[arg(long)]
+    pub illuminant: Option<String>,
+    /// Subdivisions per quarter circle for cylinders, cones, rings and tori.
+    #[arg(long, default_value_t = 5)]
+    pub nqcdivs: usize,
+    /// Most scattering events per path.
+    #[arg(long, default_value_t = 8)]
+    pub bounces: u32,
+    /// Seed of the sample sequence (same seed, same picture, any thread count).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u32,
+}
+
+/// Loads the scene of `a` with embedded files, adds the sky, builds the BVH.
+pub fn load_scene(
+    a: &SceneArgs,
+    text: Option<&str>,
+    embedded: Vec<(String, String)>,
+) -> Result<Scene> {
+    let colour = ColourChoice {
+        space: a.space.clone(),
+        illuminant: a.illuminant.clone(),
+        daylight: a.sky.is_some(),
+    };
+    let opts = LoadOptions {
+        nqcdivs: a.nqcdivs,
+        embedded,
+    };
+    let mut scene = match text {
+        Some(t) => candela_render::load_str(&a.scene.display().to_string(), t, &colour, &opts)?,
+        None => candela_render::load_file(&a.scene, &colour, &opts)?,
+    };
+    if let Some(kind) = &a.sky {
+        scene.set_sky(make_sky(a, kind)?);
+    }
+    scene.finish();
+    for w in &scene.stats.warnings {
+        eprintln!("candela: warning: {w}");
+    }
+    if scene.stats.degenerate_faces > 0 {
+        eprintln!(
+            "candela: warning: {} degenerate face(s) skipped",
+            scene.stats.degenerate_faces
+        );
+    }
+    if !scene.has_lights() {
+        eprintln!("candela: warning: the scene has no light sources (no ed emitters, ies luminaires or --sky); the picture will be black");
+    }
+    Ok(scene)
+}
+
+fn make_sky(a: &SceneArgs, kind: &str) -> Result<candela_scene::sky::Sky> {
+    use candela_scene::sky::{sun_position, Site, Sky, SkyType};
+    let kind = match kind {
+        "clear" => SkyType::Clear,
+        "intermediate" => SkyType::Intermediate,
+        "overcast" => SkyType::Overcast,
+        "uniform" => SkyType::Uniform,
+        k => bail!("--sky {k:?}: expected clear, intermediate, overcast or uniform"),
+    };
+    let need = |what: &str| anyhow::anyhow!("--sky needs {what}");
+    let (y, m, d) =
+        crate::scene_cmds::parse_date(a.date.as_deref().ok_or_else(|| need("--date"))?)?;
+    let hour = crate::scene_cmds::parse_time(a.time.as_deref().ok_or_else(|| need("--time"))?)?;
+    let site = Site {
+        latitude: a.lat.ok_or_else(|| need("--lat"))?,
+        longitude: a.lon.ok_or_else(|| need("--lon"))?,
+        time_zone: a.tz.ok_or_else(|| need("--tz"))?,
+    };
+    let sun = sun_position(y, m, d, hour, &site);
+    Ok(Sky::gensky(kind, &sun, a.turbidity, a.ground_reflectance))
+}
+
+/// Options of `candela render`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "View options are Radiance's: -vtv|-vtl|-vth|-vta|-vtc|-vts, -vp X Y Z, -vd X Y Z, \
+-vu X Y Z, -vh DEG, -vv DEG, -vs S, -vl L, -vo D, -va D and -vf FILE (a view file or a picture's \
+VIEW line), applied in order over the default view -vtv -vp 0 0 0 -vd 0 1 0 -vu 0 0 1 -vh 45 -vv 45.\n\n\
+Examples:\n  candela render room.mgf -o room.hdr -vf room.vf -x 640 -y 480 --spp 256\n  \
+candela render office.mgf -o office.exr -vp 2 1 1.5 -vd 0 1 0 -vh 70 -vv 50 \\\n      \
+--sky clear --date 2026-03-21 --time 10:30 --lat 52 --lon 4.4 --tz 1 --noise 0.02\n\n\
+The picture is radiance in W/sr/m^2 (179 lm/W, so luminance = 179 Y cd/m^2), linear sRGB \
+primaries with a D65 white, absolute colorimetry. Ctrl-C stops early and writes the picture so far."
+)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Output picture (.hdr, .exr, .pfm, .tif, ...).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Most horizontal pixels (one of -x/-y shrinks to keep square pixels, as rpict).
+    #[arg(short = 'x', default_value_t = 512)]
+    pub x: u32,
+    /// Most vertical pixels.
+    #[arg(short = 'y', default_value_t = 512)]
+    pub y: u32,
+    /// Samples per pixel (the most, with --noise).
+    #[arg(long, default_value_t = 64)]
+    pub spp: u32,
+    /// Adaptive sampling: stop a pixel when the standard error of its luminance is
+    /// below this fraction of it (e.g. 0.02).
+    #[arg(long)]
+    pub noise: Option<f32>,
+    /// Also write the per-pixel standard error of luminance (cd/m^2) as a grey picture.
+    #[arg(long)]
+    pub error_map: Option<PathBuf>,
+    /// Quiet: no progress bar or summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+    #[arg(long = "view-words", hide = true, default_value = "")]
+    pub view_words: String,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+#[cfg(unix)]
+extern "C" fn on_interrupt(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+    // A second Ctrl-C ends the program the usual way.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+    }
+}
+
+fn catch_interrupt() {
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(
+            libc::SIGINT,
+            on_interrupt as *const () as libc::sighandler_t,
+        );
+    }
+}
+
+/// Summary of a render for the caller.
+pub struct RenderSummary {
+    pub rendered: candela_render::Rendered,
+    pub seconds: f64,
+}
+
+/// Renders with a progress bar; shared by `render` and the demo.
+pub fn render_with_progress(
+    scene: &Scene,
+    opts: &RenderOptions,
+    quiet: bool,
+) -> Result<RenderSummary> {
+    let t0 = Instant::now();
+    let total = opts.spp as u64 * opts.width as u64 * opts.height as u64;
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {percent:>3}% {msg} (ETA {eta})",
+        )
+        .expect("valid template"),
+    );
+    catch_interrupt();
+    let progress = |p: candela_render::render::Progress| {
+        bar.set_position(p.samples);
+        let secs = t0.elapsed().as_secs_f64().max(1e-3);
+        bar.set_message(format!(
+            "{:.2} M samples/s, pass {}",
+            p.samples as f64 / secs / 1e6,
+            p.pass
+        ));
+    };
+    let r = candela_render::render(scene, opts, &STOP, &progress)?;
+    bar.finish_and_clear();
+    Ok(RenderSummary {
+        rendered: r,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Runs `candela render`.
+pub fn run_render(a: RenderArgs) -> Result<()> {
+    let scene = load_scene(&a.scene, None, Vec::new())?;
+    let view = parse_view(&a.view_words, None)?;
+    let proj = view.projection()?;
+    let (w, h) = candela_render::render::fit_resolution(proj.v_size / proj.h_size, a.x, a.y);
+    let opts = RenderOptions {
+        width: w,
+        height: h,
+        view,
+        spp: a.spp,
+        noise: a.noise,
+        seed: a.scene.seed,
+        settings: Settings {
+            max_bounces: a.scene.bounces,
+            ..Settings::default()
+        },
+    };
+    if !a.quiet {
+        print_scene(&scene);
+    }
+    let spec = WriteSpec::for_path(&a.output, None, None)?;
+    let s = render_with_progress(&scene, &opts, a.quiet)?;
+    let mut img = s.rendered.image.clone();
+    img.header.push(provenance("render", &a.scene, &opts));
+    candela_image::io::write(&a.output, &img, &spec)?;
+    if let Some(path) = &a.error_map {
+        write_error_map(path, &s.rendered, w, h)?;
+    }
+    if !a.quiet {
+        report(&s, &img, &a.output);
+    }
+    Ok(())
+}
+
+/// Prints what the scene holds.
+pub fn print_scene(scene: &Scene) {
+    let st = &scene.stats;
+    let c = scene.colour.as_ref().expect("loaded scenes have colours");
+    eprintln!(
+        "scene: {} faces -> {} triangles, {} spheres, {} emitting primitives, {} luminaires{}",
+        st.faces,
+        st.triangles,
+        st.spheres,
+        st.emitters,
+        st.luminaires,
+        if scene.environment.is_some() {
+            ", sky"
+        } else {
+            ""
+        }
+    );
+    eprintln!(
+        "colour: prefiltered into {} for {}",
+        c.space_name(),
+        c.illuminant
+    );
+}
+
+fn provenance(cmd: &str, a: &SceneArgs, o: &RenderOptions) -> String {
+    format!(
+        "candela {cmd} {} -x {} -y {} --spp {}{} --bounces {} --space {} --seed {}{}",
+        a.scene.display(),
+        o.width,
+        o.height,
+        o.spp,
+        o.noise.map(|n| format!(" --noise {n}")).unwrap_or_default(),
+        o.settings.max_bounces,
+        a.space,
+        a.seed,
+        a.sky
+            .as_ref()
+            .map(|k| format!(
+                " --sky {k} --date {} --time {} --lat {} --lon {} --tz {}",
+                a.date.as_deref().unwrap_or("?"),
+                a.time.as_deref().unwrap_or("?"),
+                a.lat.unwrap_or(0.0),
+                a.lon.unwrap_or(0.0),
+                a.tz.unwrap_or(0.0)
+            ))
+            .unwrap_or_default()
+    )
+}
+
+fn report(s: &RenderSummary, img: &candela_image::Image, out: &Path) {
+    let r = &s.rendered;
+    let lum = img.luminance_values().unwrap_or_default();
+    let mean = lum.iter().sum::<f64>() / lum.len().max(1) as f64 * img.cd_per_unit();
+    let spp_mean = r.samples.iter().map(|&k| k as f64).sum::<f64>() / r.samples.len().max(1) as f64;
+    eprintln!(
+        "{}{}: {} x {}, {:.1} samples/pixel, {:.1} s ({:.2} M samples/s), mean luminance {:.4} cd/m^2",
+        if r.stopped { "stopped early; wrote " } else { "wrote " },
+        out.display(),
+        img.width(),
+        img.height(),
+        spp_mean,
+        s.seconds,
+        r.total_samples as f64 / s.seconds.max(1e-9) / 1e6,
+        mean
+    );
+}
+
+fn write_error_map(path: &Path, r: &candela_render::Rendered, w: u32, h: u32) -> Result<()> {
+    let mut img = candela_image::Image::new(w, h, candela_image::Channels::Rgb)?;
+    img.colorimetry = candela_image::Colorimetry::srgb();
+    for (i, v) in r.variance.iter().enumerate() {
+        let e = v.max(0.0).sqrt();
+        img.data_mut()[3 * i..3 * i + 3].copy_from_slice(&[e, e, e]);
+    }
+    candela_image::io::write(path, &img, &WriteSpec::for_path(path, None, None)?)?;
+    Ok(())
+}
+
+/// Options of `candela trace`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Reads lines `x y z dx dy dz` from standard input and prints, per line, the \
+radiance arriving at x y z from direction -d (looking along d) as `r g b` (W/sr/m^2, linear sRGB \
+primaries), or with -I the irradiance on a surface at x y z facing d (W/m^2), or with --lux one \
+illuminance value in lux. Like rtrace (-I) for sensor grids:\n\n  \
+candela trace room.mgf -I --lux --spp 4096 < grid.pts > lux.txt"
+)]
+pub struct TraceArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Irradiance on a surface facing the direction instead of radiance along it.
+    #[arg(short = 'I')]
+    pub irradiance: bool,
+    /// Print luminous values only: illuminance (lux) with -I, luminance (cd/m^2)
+    /// without.
+    #[arg(long)]
+    pub lux: bool,
+    /// Samples per point.
+    #[arg(long, default_value_t = 1024)]
+    pub spp: u32,
+}
+
+/// Parses trace input lines.
+fn read_points(input: impl BufRead) -> Result<Vec<(V3, V3)>> {
+    let mut pts = Vec::new();
+    for (n, line) in input.lines().enumerate() {
+        let line = line?;
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let v: Vec<f64> = t
+            .split_whitespace()
+            .map(|w| w.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("stdin:{}: not six numbers: {t:?}", n + 1))?;
+        if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
+            bail!(
+                "stdin:{}: expected `x y z dx dy dz` (finite), got {t:?}",
+                n + 1
+            );
+        }
+        let d = V3::from_f64([v[3], v[4], v[5]]);
+        if d.length() == 0.0 {
+            bail!("stdin:{}: zero direction", n + 1);
+        }
+        pts.push((V3::from_f64([v[0], v[1], v[2]]), d.normalized()));
+    }
+    Ok(pts)
+}
+
+/// Irradiance or radiance at points, in output sRGB (Radiance units).
+pub fn trace_points(
+    scene: &Scene,
+    pts: &[(V3, V3)],
+    irr: bool,
+    spp: u32,
+    seed: u32,
+    bounces: u32,
+) -> Vec<[f32; 3]> {
+    let settings = Settings {
+        max_bounces: bounces,
+        ..Settings::default()
+    };
+    let colour = scene.colour.as_ref().expect("loaded scenes have colours");
+    pts.par_iter()
+        .enumerate()
+        .map(|(i, &(p, d))| {
+            let ps = pixel_seed(i as u32, 0x7472, seed);
+            let mut sum = [0f64; 3];
+            for k in 0..spp {
+                let mut s = Sampler::new(ps, k);
+                let c = if irr {
+                    irradiance(scene, p, d, &mut s, &settings)
+                } else {
+                    radiance(scene, Ray::new(p, d), &mut s, &settings)
+                };
+                if c.is_finite() {
+                    sum[0] += c.x as f64;
+                    sum[1] += c.y as f64;
+                    sum[2] += c.z as f64;
+                }
+            }
+            let m = sum.map(|v| (v / spp.max(1) as f64) as f32);
+            colour.to_output(m)
+        })
+        .collect()
+}
+
+/// Runs `candela trace`.
+pub fn run_trace(a: TraceArgs) -> Result<()> {
+    if a.spp == 0 {
+        bail!("--spp must be at least 1");
+    }
+    let scene = load_scene(&a.scene, None, Vec::new())?;
+    let pts = read_points(std::io::stdin().lock())?;
+    let values = trace_points(
+        &scene,
+        &pts,
+        a.irradiance,
+        a.spp,
+        a.scene.seed,
+        a.scene.bounces,
+    );
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let y = candela_color::RgbSpace::srgb().to_xyz_matrix().0[1];
+    for v in values {
+        if a.lux {
+            let lum = 179.0 * (y[0] * v[0] as f64 + y[1] * v[1] as f64 + y[2] * v[2] as f64);
+            writeln!(out, "{lum:.6e}")?;
+        } else {
+            writeln!(out, "{:.6e}\t{:.6e}\t{:.6e}", v[0], v[1], v[2])?;
+        }
+    }
+    Ok(())
+}

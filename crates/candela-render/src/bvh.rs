@@ -1,0 +1,360 @@
+//! A bounding volume hierarchy over primitive bounds: binned surface-area-heuristic
+//! build (Wald 2007, "On fast construction of SAH-based bounding volume hierarchies"),
+//! subtrees built in parallel, flattened depth first so that a node's first child
+//! follows it in memory.
+
+use crate::math::{Ray, V3};
+
+/// An axis-aligned box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    pub min: V3,
+    pub max: V3,
+}
+
+impl Aabb {
+    /// The empty box (union identity).
+    pub const EMPTY: Aabb = Aabb {
+        min: V3::splat(f32::INFINITY),
+        max: V3::splat(f32::NEG_INFINITY),
+    };
+    /// Union with a box.
+    #[inline]
+    pub fn union(self, b: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(b.min),
+            max: self.max.max(b.max),
+        }
+    }
+    /// Union with a point.
+    #[inline]
+    pub fn grow(self, p: V3) -> Aabb {
+        Aabb {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+    /// Half the surface area (enough for the SAH, which only compares).
+    #[inline]
+    pub fn half_area(&self) -> f32 {
+        let d = self.max - self.min;
+        if d.x < 0.0 {
+            return 0.0;
+        }
+        d.x * d.y + d.y * d.z + d.z * d.x
+    }
+    /// Centre point.
+    #[inline]
+    pub fn centre(&self) -> V3 {
+        (self.min + self.max) * 0.5
+    }
+    /// Ray slab test; the entry distance when the ray meets the box before `t_max`.
+    #[inline]
+    pub fn hit(&self, r: &Ray, t_max: f32) -> Option<f32> {
+        let t0 = (self.min - r.o).times(r.inv_d);
+        let t1 = (self.max - r.o).times(r.inv_d);
+        let near = t0.min(t1).max_component().max(0.0);
+        // Robust traversal (Ize 2013): widen the far bound by 2 ulp-ish.
+        let far = t0.max(t1);
+        let far = far.x.min(far.y).min(far.z) * 1.000_000_5;
+        (near <= far && near < t_max).then_some(near)
+    }
+}
+
+/// One flattened node: a leaf holds `count` primitives from `index`, an inner node has
+/// its first child right after it and its second child at `index`.
+#[derive(Debug, Clone, Copy)]
+pub struct Node {
+    pub bounds: Aabb,
+    pub index: u32,
+    pub count: u16,
+    pub axis: u16,
+}
+
+/// The hierarchy: nodes and the primitive order the leaves refer to.
+#[derive(Debug, Clone, Default)]
+pub struct Bvh {
+    pub nodes: Vec<Node>,
+    pub order: Vec<u32>,
+}
+
+const BINS: usize = 16;
+const MAX_LEAF: usize = 4;
+const PARALLEL_MIN: usize = 8192;
+
+enum Tree {
+    Leaf(Aabb, Vec<u32>),
+    Inner(Aabb, usize, Box<Tree>, Box<Tree>),
+}
+
+struct Item {
+    bounds: Aabb,
+    centre: V3,
+    id: u32,
+}
+
+impl Bvh {
+    /// Builds over primitive bounds (ids are the positions in `bounds`).
+    pub fn build(bounds: &[Aabb]) -> Bvh {
+        if bounds.is_empty() {
+            return Bvh::default();
+        }
+        let mut items: Vec<Item> = bounds
+            .iter()
+            .enumerate()
+            .map(|(i, b)| Item {
+                bounds: *b,
+                centre: b.centre(),
+                id: i as u32,
+            })
+            .collect();
+        let tree = build_tree(&mut items);
+        let mut bvh = Bvh {
+            nodes: Vec::with_capacity(2 * bounds.len() / MAX_LEAF + 1),
+            order: Vec::with_capacity(bounds.len()),
+        };
+        bvh.flatten(tree);
+        bvh
+    }
+
+    fn flatten(&mut self, t: Tree) -> usize {
+        let at = self.nodes.len();
+        match t {
+            Tree::Leaf(b, ids) => {
+                self.nodes.push(Node {
+                    bounds: b,
+                    index: self.order.len() as u32,
+                    count: ids.len() as u16,
+                    axis: 0,
+                });
+                self.order.extend(ids);
+            }
+            Tree::Inner(b, axis, l, r) => {
+                self.nodes.push(Node {
+                    bounds: b,
+                    index: 0,
+                    count: 0,
+                    axis: axis as u16,
+                });
+                self.flatten(*l);
+                let second = self.flatten(*r);
+                self.nodes[at].index = second as u32;
+            }
+        }
+        at
+    }
+
+    /// Visits leaves the ray may hit before `t_max`, nearest-first by the split axis;
+    /// `visit(prim, t_max)` returns the new `t_max` (shrunk on a hit) or `None` to stop.
+    #[inline]
+    pub fn traverse(
+        &self,
+        ray: &Ray,
+        mut t_max: f32,
+        mut visit: impl FnMut(u32, f32) -> Option<f32>,
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = [0u32; 64];
+        let mut sp = 0usize;
+        let mut node = 0usize;
+        let neg = [ray.d.x < 0.0, ray.d.y < 0.0, ray.d.z < 0.0];
+        loop {
+            let n = &self.nodes[node];
+            if n.bounds.hit(ray, t_max).is_some() {
+                if n.count > 0 {
+                    for k in 0..n.count as usize {
+                        let prim = self.order[n.index as usize + k];
+                        match visit(prim, t_max) {
+                            Some(t) => t_max = t,
+                            None => return,
+                        }
+                    }
+                } else {
+                    let (first, second) = if neg[n.axis as usize] {
+                        (n.index as usize, node + 1)
+                    } else {
+                        (node + 1, n.index as usize)
+                    };
+                    if sp < stack.len() {
+                        stack[sp] = second as u32;
+                        sp += 1;
+                    }
+                    node = first;
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            node = stack[sp] as usize;
+        }
+    }
+}
+
+fn bounds_of(items: &[Item]) -> (Aabb, Aabb) {
+    let mut b = Aabb::EMPTY;
+    let mut c = Aabb::EMPTY;
+    for it in items {
+        b = b.union(it.bounds);
+        c = c.grow(it.centre);
+    }
+    (b, c)
+}
+
+fn leaf(b: Aabb, items: &[Item]) -> Tree {
+    Tree::Leaf(b, items.iter().map(|i| i.id).collect())
+}
+
+fn build_tree(items: &mut [Item]) -> Tree {
+    let (b, cb) = bounds_of(items);
+    let n = items.len();
+    if n <= MAX_LEAF {
+        return leaf(b, items);
+    }
+    let extent = cb.max - cb.min;
+    let axis = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    let lo = cb.min.axis(axis);
+    let span = extent.axis(axis);
+    if span.is_nan() || span <= 0.0 {
+        // All centres coincide: split in the middle of the list (a leaf cannot hold
+        // more than `u16::MAX` primitives, and big leaves are slow).
+        if n <= 16 {
+            return leaf(b, items);
+        }
+        let (l, r) = items.split_at_mut(n / 2);
+        return join(b, axis, l, r);
+    }
+    let scale = BINS as f32 / span;
+    let bin_of = |c: V3| (((c.axis(axis) - lo) * scale) as usize).min(BINS - 1);
+    let mut bin_box = [Aabb::EMPTY; BINS];
+    let mut bin_n = [0usize; BINS];
+    for it in items.iter() {
+        let k = bin_of(it.centre);
+        bin_box[k] = bin_box[k].union(it.bounds);
+        bin_n[k] += 1;
+    }
+    // Sweep from the right for the suffix areas, then from the left for the cost.
+    let mut right_area = [0f32; BINS];
+    let mut acc = Aabb::EMPTY;
+    let mut acc_n = 0;
+    let mut right_n = [0usize; BINS];
+    for k in (1..BINS).rev() {
+        acc = acc.union(bin_box[k]);
+        acc_n += bin_n[k];
+        right_area[k] = acc.half_area();
+        right_n[k] = acc_n;
+    }
+    let mut best = (f32::INFINITY, 0usize);
+    let mut left = Aabb::EMPTY;
+    let mut left_n = 0;
+    for k in 0..BINS - 1 {
+        left = left.union(bin_box[k]);
+        left_n += bin_n[k];
+        if left_n == 0 || right_n[k + 1] == 0 {
+            continue;
+        }
+        let cost = left.half_area() * left_n as f32 + right_area[k + 1] * right_n[k + 1] as f32;
+        if cost < best.0 {
+            best = (cost, k);
+        }
+    }
+    let leaf_cost = b.half_area() * n as f32;
+    // Traversal step costs about one primitive test.
+    if n <= 16 && best.0 + b.half_area() >= leaf_cost {
+        return leaf(b, items);
+    }
+    if !best.0.is_finite() {
+        let (l, r) = items.split_at_mut(n / 2);
+        return join(b, axis, l, r);
+    }
+    let split = best.1;
+    let mut i = 0;
+    let mut j = n;
+    while i < j {
+        if bin_of(items[i].centre) <= split {
+            i += 1;
+        } else {
+            j -= 1;
+            items.swap(i, j);
+        }
+    }
+    let (l, r) = items.split_at_mut(i);
+    join(b, axis, l, r)
+}
+
+fn join(b: Aabb, axis: usize, l: &mut [Item], r: &mut [Item]) -> Tree {
+    let (lt, rt) = if l.len() + r.len() >= PARALLEL_MIN {
+        rayon::join(|| build_tree(l), || build_tree(r))
+    } else {
+        (build_tree(l), build_tree(r))
+    };
+    Tree::Inner(b, axis, Box::new(lt), Box::new(rt))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::v3;
+
+    fn boxes(n: usize) -> Vec<Aabb> {
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        (0..n)
+            .map(|_| {
+                let p = v3(rnd() * 10.0, rnd() * 10.0, rnd() * 10.0);
+                let q = p + v3(rnd(), rnd(), rnd()) * 0.3;
+                Aabb { min: p, max: q }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_primitive_is_in_exactly_one_leaf_inside_its_nodes() {
+        let b = boxes(5000);
+        let bvh = Bvh::build(&b);
+        let mut seen = bvh.order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..5000u32).collect::<Vec<_>>());
+        for n in &bvh.nodes {
+            if n.count > 0 {
+                for k in 0..n.count as usize {
+                    let pb = b[bvh.order[n.index as usize + k] as usize];
+                    assert!(pb.min.x >= n.bounds.min.x && pb.max.z <= n.bounds.max.z);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn traversal_finds_the_same_boxes_as_brute_force() {
+        let b = boxes(3000);
+        let bvh = Bvh::build(&b);
+        let ray = Ray::new(v3(-1.0, 5.0, 5.0), v3(1.0, 0.01, -0.02).normalized());
+        let mut got = Vec::new();
+        bvh.traverse(&ray, f32::INFINITY, |p, t| {
+            if b[p as usize].hit(&ray, t).is_some() {
+                got.push(p);
+            }
+            Some(t)
+        });
+        got.sort_unstable();
+        let want: Vec<u32> = (0..3000u32)
+            .filter(|&i| b[i as usize].hit(&ray, f32::INFINITY).is_some())
+            .collect();
+        assert_eq!(got, want);
+    }
+}

@@ -1,0 +1,228 @@
+//! Path tracing with next-event estimation and multiple importance sampling (Veach
+//! 1997, power heuristic), Russian roulette after a few bounces, and thin panes treated
+//! as filters that neither count as bounces nor break MIS (light sampled through a
+//! window and light found through it by the path agree).
+
+use crate::material::{Interface, Material};
+use crate::math::{offset_origin, Ray, V3};
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+
+/// Integrator settings.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Most scattering events on a path (Radiance's `-ab` counts diffuse ones only).
+    pub max_bounces: u32,
+    /// First bounce at which Russian roulette may end a path.
+    pub roulette_from: u32,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            max_bounces: 8,
+            roulette_from: 3,
+        }
+    }
+}
+
+/// Power heuristic weight of strategy `a` against `b`.
+#[inline]
+fn mis(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 {
+        a2 / (a2 + b2)
+    } else {
+        0.0
+    }
+}
+
+/// A surface point to scatter from.
+struct Vertex<'a> {
+    p: V3,
+    /// Geometric and shading normals on the side of `wo`.
+    ng: V3,
+    ns: V3,
+    wo: V3,
+    front: bool,
+    material: &'a Material,
+}
+
+/// The state of a path between vertices.
+struct PathState {
+    l: V3,
+    beta: V3,
+    bounces: u32,
+    panes: u32,
+    prev_p: V3,
+    prev_pdf: f32,
+    prev_delta: bool,
+}
+
+/// Radiance arriving along a camera ray (rendering-space RGB, Radiance units).
+pub fn radiance(scene: &Scene, ray: Ray, sampler: &mut Sampler, s: &Settings) -> V3 {
+    let mut st = PathState {
+        l: V3::ZERO,
+        beta: V3::ONE,
+        bounces: 0,
+        panes: 0,
+        prev_p: ray.o,
+        prev_pdf: 0.0,
+        prev_delta: true,
+    };
+    continue_path(scene, ray, &mut st, sampler, s);
+    st.l
+}
+
+/// Irradiance (W/m^2, rendering-space RGB) at `p` on a surface facing unit `n`, as
+/// `rtrace -I` computes it: π times the radiance a white Lambertian surface there
+/// would reflect.
+pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settings) -> V3 {
+    let white = Material::new(
+        "irradiance",
+        V3::ONE,
+        V3::ZERO,
+        V3::ZERO,
+        0.0,
+        V3::ZERO,
+        0.0,
+        Interface::Surface,
+        V3::ZERO,
+    );
+    let mut st = PathState {
+        l: V3::ZERO,
+        beta: V3::ONE,
+        bounces: 0,
+        panes: 0,
+        prev_p: p,
+        prev_pdf: 0.0,
+        prev_delta: true,
+    };
+    let v = Vertex {
+        p,
+        ng: n,
+        ns: n,
+        wo: n,
+        front: true,
+        material: &white,
+    };
+    if let Some(ray) = scatter(scene, &v, &mut st, sampler, s) {
+        continue_path(scene, ray, &mut st, sampler, s);
+    }
+    st.l * std::f32::consts::PI
+}
+
+fn continue_path(
+    scene: &Scene,
+    mut ray: Ray,
+    st: &mut PathState,
+    sampler: &mut Sampler,
+    s: &Settings,
+) {
+    loop {
+        let Some(h) = scene.intersect(&ray, f32::INFINITY) else {
+            let (sky, sky_pdf, sun, sun_pdf) = scene.environment(st.prev_p, ray.d);
+            let le = sky + sun;
+            if !le.is_black() {
+                let w = if st.prev_delta {
+                    1.0
+                } else {
+                    mis(st.prev_pdf, sky_pdf + sun_pdf)
+                };
+                st.l += st.beta.times(le) * w;
+            }
+            return;
+        };
+        let le = scene.emitted(&h, ray.d);
+        if !le.is_black() {
+            let w = if st.prev_delta {
+                1.0
+            } else {
+                mis(st.prev_pdf, scene.emitter_pdf(st.prev_p, &h))
+            };
+            st.l += st.beta.times(le) * w;
+        }
+        let m = &scene.materials[h.material as usize];
+        let wo = -ray.d;
+        let (ng, ns) = if h.front {
+            (h.ng, h.ns)
+        } else {
+            (-h.ng, -h.ns)
+        };
+        let v = Vertex {
+            p: h.p,
+            ng,
+            ns,
+            wo,
+            front: h.front,
+            material: m,
+        };
+        match scatter(scene, &v, st, sampler, s) {
+            Some(r) => ray = r,
+            None => return,
+        }
+    }
+}
+
+/// Light sampling at a vertex, then a BSDF sample for the next ray (`None` ends the
+/// path).
+fn scatter(
+    scene: &Scene,
+    v: &Vertex,
+    st: &mut PathState,
+    sampler: &mut Sampler,
+    s: &Settings,
+) -> Option<Ray> {
+    let m = v.material;
+    if st.bounces >= s.max_bounces {
+        return None;
+    }
+    let (l0, l1) = sampler.next2();
+    let (l2, l3) = sampler.next2();
+    let (b0, b1) = sampler.next2();
+    let (b2, rr) = sampler.next2();
+    if m.has_smooth_lobe() {
+        if let Some(ls) = scene.sample_light(v.p, v.ng, [l0, l1, l2, l3]) {
+            let geometric_side = ls.wi.dot(v.ng);
+            let shading_side = ls.wi.dot(v.ns);
+            if geometric_side * shading_side > 0.0 {
+                let (f, pdf_b) = m.eval(v.wo, ls.wi, v.ns);
+                if !f.is_black() {
+                    let c = if ls.pdf > 0.0 {
+                        ls.value * (mis(ls.pdf, pdf_b) / ls.pdf)
+                    } else {
+                        ls.value
+                    };
+                    st.l += st.beta.times(f).times(c);
+                }
+            }
+        }
+    }
+    let b = m.sample(v.wo, v.ns, v.front, (b0, b1, b2))?;
+    if b.wi.dot(v.ng) * b.wi.dot(v.ns) <= 0.0 && !b.straight {
+        return None;
+    }
+    st.beta = st.beta.times(b.weight);
+    if !st.beta.is_finite() || st.beta.is_black() {
+        return None;
+    }
+    if b.straight {
+        st.panes += 1;
+        if st.panes > 32 {
+            return None;
+        }
+    } else {
+        st.prev_p = v.p;
+        st.prev_pdf = b.pdf;
+        st.prev_delta = b.delta;
+        st.bounces += 1;
+        if st.bounces > s.roulette_from {
+            let q = st.beta.max_component().min(0.95);
+            if rr >= q {
+                return None;
+            }
+            st.beta = st.beta / q;
+        }
+    }
+    Some(Ray::new(offset_origin(v.p, v.ng, b.wi), b.wi))
+}

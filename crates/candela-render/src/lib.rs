@@ -1,0 +1,24 @@
+//! Candela's renderer: physically based path tracing of MGF scenes in physical units
+//! (radiance in W/sr/m^2 with Radiance's 179 lm/W white), with spectral prefiltering to
+//! the rendering space (seed App. C), IES luminaires, CIE skies and sun, and Radiance
+//! views.
+
+pub mod bvh;
+pub mod colour;
+pub mod error;
+pub mod geometry;
+pub mod integrator;
+pub mod light;
+pub mod loader;
+pub mod material;
+pub mod math;
+pub mod render;
+pub mod sampler;
+pub mod scene;
+pub mod triangulate;
+
+pub use error::{RenderError, Result};
+pub use integrator::Settings;
+pub use loader::{load_file, load_str, ColourChoice, LoadOptions};
+pub use render::{render, RenderOptions, Rendered};
+pub use scene::Scene;

@@ -1,0 +1,520 @@
+//! Builds a [`Scene`] from MGF (seed App. B) through the candela-scene parser: faces
+//! become triangles (concave ones by ear clipping), spheres stay analytic, curved
+//! entities arrive reduced to faces, `ies` entities become luminaires with their
+//! luminous openings, and every colour is prefiltered (seed App. C) into the rendering
+//! space for the scene's dominant illuminant.
+
+use crate::colour::ColourSetup;
+use crate::error::{RenderError, Result};
+use crate::geometry::{Sphere, Triangle};
+use crate::light::{Emitter, Luminaire, Profile, Shape};
+use crate::material::{Interface, Material};
+use crate::math::V3;
+use crate::scene::Scene;
+use crate::triangulate::triangulate;
+use candela_color::{MgfColor, Spectrum};
+use candela_scene::ies::dist::Distribution;
+use candela_scene::ies::{IesFile, LuminousShape};
+use candela_scene::mgf::xf::{XfSpec, Xform};
+use candela_scene::mgf::{Entity, ErrorKind, Handler, MgfError, Parser, State};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Radiance's luminous efficacy of its white, lm/W (`WHTEFFICACY`).
+pub const WHITE_EFFICACY: f64 = 179.0;
+
+/// Options for loading.
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// Subdivisions per quarter circle for reduced curved entities (0: the default 5).
+    pub nqcdivs: usize,
+    /// Files the scene may refer to by name (`ies` paths) without touching the disk.
+    pub embedded: Vec<(String, String)>,
+}
+
+/// A luminaire as read, before colours are known.
+struct RawLuminaire {
+    file: IesFile,
+    dist: Distribution,
+    multiplier: f64,
+    xf: Xform,
+    colour: MgfColor,
+}
+
+/// Geometry with MGF materials, as the parser delivers it.
+#[derive(Default)]
+struct Collector {
+    materials: Vec<(String, candela_scene::mgf::Material)>,
+    material_index: HashMap<(String, u64), u32>,
+    triangles: Vec<Triangle>,
+    spheres: Vec<Sphere>,
+    luminaires: Vec<RawLuminaire>,
+    faces: u64,
+    degenerate: u64,
+    embedded: HashMap<String, String>,
+    warnings: Vec<String>,
+}
+
+fn finite3(p: [f64; 3]) -> bool {
+    p.iter().all(|c| c.is_finite())
+}
+
+impl Collector {
+    fn material(&mut self, st: &State) -> u32 {
+        let name = st
+            .materials
+            .current_name()
+            .unwrap_or("(unnamed)")
+            .to_string();
+        let m = st.material();
+        let key = (name.clone(), m.clock);
+        if let Some(&i) = self.material_index.get(&key) {
+            return i;
+        }
+        let i = self.materials.len() as u32;
+        self.materials.push((name, m.clone()));
+        self.material_index.insert(key, i);
+        i
+    }
+
+    fn face(&mut self, st: &State, args: &[&str]) -> std::result::Result<(), MgfError> {
+        self.faces += 1;
+        let x = st.transform();
+        let mut pts = Vec::with_capacity(args.len() - 1);
+        let mut normals = Vec::with_capacity(args.len() - 1);
+        for name in &args[1..] {
+            let v = st.vertex(name).ok_or(ErrorKind::Undefined)?;
+            let p = x.point(v.p);
+            if !finite3(p) {
+                return Err(MgfError::with_text(
+                    ErrorKind::IllegalValue,
+                    format!("vertex {name} is not finite"),
+                ));
+            }
+            pts.push(p);
+            normals.push(v.has_normal().then(|| x.normal(v.n)));
+        }
+        let material = self.material(st);
+        let smooth = normals.iter().all(Option::is_some);
+        let tris = triangulate(&pts);
+        if tris.is_empty() {
+            self.degenerate += 1;
+            return Ok(());
+        }
+        for [a, b, c] in tris {
+            let p = [
+                V3::from_f64(pts[a]),
+                V3::from_f64(pts[b]),
+                V3::from_f64(pts[c]),
+            ];
+            let t = Triangle {
+                p,
+                n: smooth.then(|| {
+                    [a, b, c].map(|k| V3::from_f64(normals[k].expect("smooth")).normalized())
+                }),
+                material,
+            };
+            if t.area() > 0.0 {
+                self.triangles.push(t);
+            }
+        }
+        Ok(())
+    }
+
+    fn sphere(&mut self, st: &State, args: &[&str]) -> std::result::Result<(), MgfError> {
+        if args.len() != 3 {
+            return Err(ErrorKind::ArgCount.into());
+        }
+        let v = st.vertex(args[1]).ok_or(ErrorKind::Undefined)?;
+        let r: f64 = args[2].parse().map_err(|_| ErrorKind::ArgType)?;
+        let x = st.transform();
+        let c = x.point(v.p);
+        let r = x.length(r.abs());
+        if !finite3(c) || !r.is_finite() {
+            return Err(MgfError::with_text(
+                ErrorKind::IllegalValue,
+                "sphere not finite",
+            ));
+        }
+        if r <= 0.0 {
+            self.degenerate += 1;
+            return Ok(());
+        }
+        let material = self.material(st);
+        self.spheres.push(Sphere {
+            centre: V3::from_f64(c),
+            radius: r as f32,
+            material,
+        });
+        Ok(())
+    }
+
+    fn ies(&mut self, st: &State, args: &[&str]) -> std::result::Result<(), MgfError> {
+        let path = args[1];
+        let mut multiplier = 1.0;
+        let mut i = 2;
+        while i < args.len() && (args[i] == "-m" || args[i] == "-t") {
+            if args[i] == "-m" {
+                multiplier = args[i + 1].parse().map_err(|_| ErrorKind::ArgType)?;
+            }
+            i += 2;
+        }
+        let spec = if i < args.len() {
+            Some(XfSpec::parse(&args[i..])?)
+        } else {
+            None
+        };
+        let file = match self.embedded.get(path) {
+            Some(text) => IesFile::parse(text, path),
+            None => {
+                let p = Path::new(path);
+                let full: PathBuf = if p.is_relative() {
+                    st.file_dir.join(p)
+                } else {
+                    p.to_path_buf()
+                };
+                IesFile::read_any(&full)
+            }
+        }
+        .map_err(|e| MgfError::with_text(ErrorKind::NoFile, e.to_string()))?;
+        let dist = Distribution::new(&file);
+        let outer = st.transform();
+        let instances: Vec<Xform> = match &spec {
+            None => vec![outer],
+            Some(s) => {
+                let mut idx = vec![0usize; s.dims.len()];
+                let mut out = Vec::new();
+                loop {
+                    out.push(outer.after(&s.instance(&idx)));
+                    let mut k = 0;
+                    loop {
+                        if k == idx.len() {
+                            break;
+                        }
+                        idx[k] += 1;
+                        if idx[k] < s.dims[k] {
+                            break;
+                        }
+                        idx[k] = 0;
+                        k += 1;
+                    }
+                    if k == idx.len() {
+                        break;
+                    }
+                }
+                out
+            }
+        };
+        for xf in instances {
+            self.luminaires.push(RawLuminaire {
+                file: file.clone(),
+                dist: dist.clone(),
+                multiplier,
+                xf,
+                colour: st.color().clone(),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Handler for Collector {
+    fn supports(&self, e: Entity) -> bool {
+        matches!(e, Entity::Face | Entity::Sph | Entity::Ies)
+    }
+
+    fn entity(
+        &mut self,
+        st: &State,
+        e: Entity,
+        args: &[&str],
+    ) -> std::result::Result<(), MgfError> {
+        match e {
+            Entity::Face => self.face(st, args),
+            Entity::Sph => self.sphere(st, args),
+            Entity::Ies => self.ies(st, args),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Loads an MGF file.
+pub fn load_file(path: &Path, colour: &ColourChoice, opts: &LoadOptions) -> Result<Scene> {
+    let mut parser = new_parser(opts);
+    parser.load(path).map_err(RenderError::Mgf)?;
+    build(parser.handler, colour)
+}
+
+/// Loads MGF text (includes and `ies` paths relative to the current directory unless
+/// embedded).
+pub fn load_str(
+    name: &str,
+    text: &str,
+    colour: &ColourChoice,
+    opts: &LoadOptions,
+) -> Result<Scene> {
+    let mut parser = new_parser(opts);
+    parser.load_str(name, text).map_err(RenderError::Mgf)?;
+    build(parser.handler, colour)
+}
+
+fn new_parser(opts: &LoadOptions) -> Parser<Collector> {
+    let c = Collector {
+        embedded: opts.embedded.iter().cloned().collect(),
+        ..Collector::default()
+    };
+    let mut p = Parser::new(c);
+    if opts.nqcdivs > 0 {
+        p.nqcdivs = opts.nqcdivs;
+    }
+    p
+}
+
+/// How colours are handled: rendering space, dominant illuminant, environment.
+#[derive(Debug, Clone)]
+pub struct ColourChoice {
+    /// `srgb`, `sharp` or `xyz`.
+    pub space: String,
+    /// Dominant illuminant name (candela-color `illuminant::by_name`), or `None` to
+    /// derive it from the emitters (daylight D65 when a sky is given).
+    pub illuminant: Option<String>,
+    /// Will a sky be added (its D65 colour then dominates unless overridden)?
+    pub daylight: bool,
+}
+
+impl Default for ColourChoice {
+    fn default() -> Self {
+        ColourChoice {
+            space: "sharp".into(),
+            illuminant: None,
+            daylight: false,
+        }
+    }
+}
+
+/// Reflectance spectrum of an MGF colour with luminous reflectance `value` (its Y
+/// under equal energy, as mgf2rad's `cvtcolor` takes it).
+fn scaled_spectrum(c: &MgfColor, value: f64, setup: &ColourSetup) -> Spectrum {
+    let s = c.spectrum();
+    let y = setup.y_equal_energy(&s);
+    let k = if y > 0.0 { value / y } else { 0.0 };
+    Spectrum::new(
+        s.wavelengths().to_vec(),
+        s.values().iter().map(|v| v * k).collect(),
+    )
+    .expect("same grid")
+}
+
+fn reflectance(c: &MgfColor, value: f64, setup: &ColourSetup) -> V3 {
+    if value <= 0.0 {
+        return V3::ZERO;
+    }
+    let rgb = setup.reflectance_rgb(&scaled_spectrum(c, value, setup));
+    V3::from_f64(rgb.map(|x| x.max(0.0)))
+}
+
+fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
+    // The dominant illuminant: the flux-weighted mix of the emitters' spectra.
+    let mut parts: Vec<(f64, Spectrum)> = Vec::new();
+    let mut area = vec![0f64; c.materials.len()];
+    for t in &c.triangles {
+        area[t.material as usize] += t.area() as f64;
+    }
+    for s in &c.spheres {
+        area[s.material as usize] += 4.0 * std::f64::consts::PI * (s.radius as f64).powi(2);
+    }
+    for (k, (_, m)) in c.materials.iter().enumerate() {
+        if m.ed > 0.0 && area[k] > 0.0 {
+            parts.push((m.ed * area[k], m.ed_c.spectrum()));
+        }
+    }
+    for l in &c.luminaires {
+        parts.push((l.dist.total_lumens() * l.multiplier, l.colour.spectrum()));
+    }
+    let setup = ColourSetup::new(
+        &choice.space,
+        choice.illuminant.as_deref(),
+        choice.daylight,
+        &parts,
+    )?;
+    let mut scene = Scene::default();
+    scene.stats = crate::scene::SceneStats {
+        faces: c.faces,
+        degenerate_faces: c.degenerate,
+        spheres: c.spheres.len() as u64,
+        warnings: c.warnings,
+        ..Default::default()
+    };
+    for (name, m) in &c.materials {
+        scene.materials.push(convert_material(name, m, &setup));
+    }
+    scene.triangles = c.triangles;
+    scene.spheres = c.spheres;
+    // Emitting primitives.
+    for (i, t) in scene.triangles.iter().enumerate() {
+        let m = &scene.materials[t.material as usize];
+        if !m.emission.is_black() {
+            scene.emitters.push(Emitter {
+                shape: Shape::Triangle(i as u32),
+                profile: Profile::Uniform(m.emission),
+                power: std::f32::consts::PI * m.emission.average() * t.area(),
+            });
+        }
+    }
+    for (i, s) in scene.spheres.iter().enumerate() {
+        let m = &scene.materials[s.material as usize];
+        if !m.emission.is_black() {
+            scene.emitters.push(Emitter {
+                shape: Shape::Sphere(i as u32),
+                profile: Profile::Uniform(m.emission),
+                power: 4.0
+                    * std::f32::consts::PI.powi(2)
+                    * s.radius
+                    * s.radius
+                    * m.emission.average(),
+            });
+        }
+    }
+    for raw in &c.luminaires {
+        add_luminaire(&mut scene, raw, &setup);
+    }
+    scene.stats.triangles = scene.triangles.len() as u64;
+    scene.stats.emitters = scene.emitters.len() as u64;
+    scene.stats.luminaires = scene.luminaires.len() as u64;
+    scene.colour = Some(setup);
+    Ok(scene)
+}
+
+fn convert_material(name: &str, m: &candela_scene::mgf::Material, setup: &ColourSetup) -> Material {
+    let emission = if m.ed > 0.0 {
+        let rgb = setup.unit_luminance_rgb(&m.ed_c.spectrum());
+        V3::from_f64(rgb) * (m.ed / (std::f64::consts::PI * WHITE_EFFICACY)) as f32
+    } else {
+        V3::ZERO
+    };
+    // mgf2rad's rule for glass and dielectrics.
+    let glassy = m.nr > 1.1
+        && m.ts > 0.25
+        && m.rs <= 0.125
+        && m.td <= 0.01
+        && m.rd <= 0.01
+        && m.rs_a <= 0.01
+        && m.ts_a <= 0.01;
+    let interface = if glassy && !m.two_sided {
+        Interface::Dielectric { ior: m.nr as f32 }
+    } else if m.ts > 0.0 && m.ts_a <= 0.0 {
+        Interface::ThinPane
+    } else {
+        Interface::Surface
+    };
+    Material::new(
+        name,
+        reflectance(&m.rd_c, m.rd, setup),
+        reflectance(&m.td_c, m.td, setup),
+        reflectance(&m.rs_c, m.rs, setup),
+        m.rs_a as f32,
+        reflectance(&m.ts_c, m.ts, setup),
+        m.ts_a as f32,
+        interface,
+        emission,
+    )
+}
+
+/// The luminous opening of a luminaire in its own frame (metres, z = 0, facing −z) as a
+/// polygon; `None` for a point source. Shapes with height are represented by their
+/// horizontal section (a documented simplification of ies2rad's boxes and cylinders).
+fn opening(file: &IesFile) -> Option<Vec<[f64; 3]>> {
+    let m = file.units.to_meters();
+    let rect = |w: f64, l: f64| {
+        let (hx, hy) = (0.5 * l * m, 0.5 * w * m);
+        // Counter-clockwise seen from below, so the normal points down.
+        Some(vec![
+            [hx, -hy, 0.0],
+            [-hx, -hy, 0.0],
+            [-hx, hy, 0.0],
+            [hx, hy, 0.0],
+        ])
+    };
+    let ellipse = |w: f64, l: f64| {
+        let n = 24;
+        Some(
+            (0..n)
+                .map(|k| {
+                    let a = -2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                    [0.5 * l * m * a.cos(), 0.5 * w * m * a.sin(), 0.0]
+                })
+                .collect(),
+        )
+    };
+    match file.shape() {
+        LuminousShape::Point => None,
+        LuminousShape::Rectangle { width, length } | LuminousShape::Box { width, length, .. } => {
+            rect(width, length)
+        }
+        LuminousShape::Disk { width, length }
+        | LuminousShape::VerticalCylinder { width, length, .. }
+        | LuminousShape::Sphere { width, length, .. }
+        | LuminousShape::HorizontalCylinderAlong { width, length, .. }
+        | LuminousShape::HorizontalCylinderAcross { width, length, .. } => ellipse(width, length),
+        _ => None,
+    }
+}
+
+fn add_luminaire(scene: &mut Scene, raw: &RawLuminaire, setup: &ColourSetup) {
+    let x = &raw.xf;
+    let axis = |v: [f64; 3]| V3::from_f64(x.vector(v)).normalized();
+    let to_local = [
+        axis([1.0, 0.0, 0.0]),
+        axis([0.0, 1.0, 0.0]),
+        axis([0.0, 0.0, 1.0]),
+    ];
+    let colour =
+        V3::from_f64(setup.unit_luminance_rgb(&raw.colour.spectrum())) / WHITE_EFFICACY as f32;
+    let lumens = raw.dist.total_lumens() * raw.multiplier;
+    let k = scene.luminaires.len();
+    let mut lum = Luminaire {
+        dist: raw.dist.clone(),
+        to_local,
+        colour,
+        multiplier: raw.multiplier as f32,
+        area: 0.0,
+        position: V3::from_f64(x.point([0.0; 3])),
+        power: (lumens / WHITE_EFFICACY) as f32,
+    };
+    if let Some(poly) = opening(&raw.file) {
+        let world: Vec<[f64; 3]> = poly.iter().map(|p| x.point(*p)).collect();
+        let material = scene.materials.len() as u32;
+        scene
+            .materials
+            .push(Material::black(&format!("luminaire{k}")));
+        let tris = triangulate(&world);
+        let mut total = 0.0;
+        let first = scene.triangles.len();
+        for [a, b, c] in tris {
+            let mut t = Triangle {
+                p: [
+                    V3::from_f64(world[a]),
+                    V3::from_f64(world[b]),
+                    V3::from_f64(world[c]),
+                ],
+                n: None,
+                material,
+            };
+            if t.cross().dot(lum.down()) < 0.0 {
+                t.p.swap(1, 2);
+            }
+            total += t.area();
+            scene.triangles.push(t);
+        }
+        lum.area = total;
+        for i in first..scene.triangles.len() {
+            let share = scene.triangles[i].area() / total.max(1e-12);
+            scene.emitters.push(Emitter {
+                shape: Shape::Triangle(i as u32),
+                profile: Profile::Goniometric(k),
+                power: lum.power * share,
+            });
+        }
+    }
+    scene.luminaires.push(lum);
+}

@@ -1,0 +1,426 @@
+//! Surface scattering with MGF semantics (seed App. B, `m` entities): diffuse
+//! reflection and transmission (`rd`, `td`), specular reflection and transmission with
+//! an isotropic Gaussian roughness (`rs`, `ts`; Ward 1992, the lobe App. B defines),
+//! thin pass-through panes, and dielectric interfaces from `ir` with Fresnel
+//! reflection and total internal reflection.
+//!
+//! Directions are unit vectors pointing away from the surface; `n` is the shading
+//! normal turned towards the side the light leaves from (`wo`).
+
+use crate::math::{v3, V3};
+use std::f32::consts::PI;
+
+/// How light passes through a material's transmitting part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Interface {
+    /// Opaque or diffusely/roughly transmitting (no straight-through light).
+    Surface,
+    /// A thin two-sided pane: `ts` with zero roughness passes light straight through
+    /// (mgf2rad's `glass`/`trans` straight component). Shadow rays pass through too.
+    ThinPane,
+    /// A one-sided boundary between air (front) and a medium of index `ior` (back)
+    /// (mgf2rad's `dielectric`).
+    Dielectric { ior: f32 },
+}
+
+/// A material ready for rendering: reflectances in the rendering space.
+#[derive(Debug, Clone)]
+pub struct Material {
+    pub name: String,
+    pub rd: V3,
+    pub td: V3,
+    pub rs: V3,
+    pub rs_alpha: f32,
+    pub ts: V3,
+    pub ts_alpha: f32,
+    pub interface: Interface,
+    /// Emitted radiance on the front side (Radiance units, W/sr/m^2), zero when none.
+    pub emission: V3,
+    /// Selection weights of the components rd, td, rs, ts (sum 1, or all zero).
+    weights: [f32; 4],
+}
+
+/// Weight for component selection: the mean reflectance.
+fn weight(c: V3) -> f32 {
+    c.average().max(0.0)
+}
+
+impl Material {
+    /// Builds a material and its component weights.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: &str,
+        rd: V3,
+        td: V3,
+        rs: V3,
+        rs_alpha: f32,
+        ts: V3,
+        ts_alpha: f32,
+        interface: Interface,
+        emission: V3,
+    ) -> Material {
+        let w = [weight(rd), weight(td), weight(rs), weight(ts)];
+        let total: f32 = w.iter().sum();
+        let weights = if total > 0.0 {
+            w.map(|x| x / total)
+        } else {
+            [0.0; 4]
+        };
+        Material {
+            name: name.to_string(),
+            rd,
+            td,
+            rs,
+            rs_alpha: rs_alpha.max(0.0),
+            ts,
+            ts_alpha: ts_alpha.max(0.0),
+            interface,
+            emission,
+            weights,
+        }
+    }
+
+    /// A black, non-scattering material.
+    pub fn black(name: &str) -> Material {
+        Material::new(
+            name,
+            V3::ZERO,
+            V3::ZERO,
+            V3::ZERO,
+            0.0,
+            V3::ZERO,
+            0.0,
+            Interface::Surface,
+            V3::ZERO,
+        )
+    }
+
+    /// Does any component scatter along a continuous (non-delta) lobe, so that light
+    /// sampling helps?
+    pub fn has_smooth_lobe(&self) -> bool {
+        let delta_rs = self.rs_alpha <= 0.0;
+        let delta_ts = self.ts_alpha <= 0.0 || self.interface != Interface::Surface;
+        self.weights[0] > 0.0
+            || self.weights[1] > 0.0
+            || (self.weights[2] > 0.0
+                && !delta_rs
+                && !matches!(self.interface, Interface::Dielectric { .. }))
+            || (self.weights[3] > 0.0 && !delta_ts)
+    }
+
+    /// Straight-through transmittance for shadow rays, when this is a thin pane.
+    pub fn pass_through(&self) -> Option<V3> {
+        (self.interface == Interface::ThinPane).then_some(self.ts)
+    }
+
+    /// BSDF × |cos θi| for the smooth lobes, and the density with which
+    /// [`Material::sample`] picks `wi` (solid angle).
+    pub fn eval(&self, wo: V3, wi: V3, n: V3) -> (V3, f32) {
+        let co = n.dot(wo);
+        let ci = n.dot(wi);
+        if co <= 0.0 || ci == 0.0 {
+            return (V3::ZERO, 0.0);
+        }
+        let dielectric = matches!(self.interface, Interface::Dielectric { .. });
+        let mut f = V3::ZERO;
+        let mut pdf = 0.0;
+        if ci > 0.0 {
+            if self.weights[0] > 0.0 {
+                f += self.rd * (ci / PI);
+                pdf += self.weights[0] * ci / PI;
+            }
+            if self.weights[2] > 0.0 && self.rs_alpha > 0.0 && !dielectric {
+                let (v, p) = ward(wo, wi, n, self.rs_alpha);
+                f += self.rs * (v * ci);
+                pdf += self.weights[2] * p;
+            }
+        } else {
+            let aci = -ci;
+            if self.weights[1] > 0.0 {
+                f += self.td * (aci / PI);
+                pdf += self.weights[1] * aci / PI;
+            }
+            if self.weights[3] > 0.0 && self.ts_alpha > 0.0 && self.interface == Interface::Surface
+            {
+                // The rough transmitted lobe is the reflected lobe mirrored through the
+                // surface plane, centred on the straight-through direction.
+                let mirrored = wi + n * (2.0 * aci);
+                let (v, p) = ward(wo, mirrored, n, self.ts_alpha);
+                f += self.ts * (v * aci);
+                pdf += self.weights[3] * p;
+            }
+        }
+        (f, pdf)
+    }
+
+    /// Samples an incoming direction for outgoing `wo` from three uniform numbers.
+    /// `front` tells on which side of the geometric surface `wo` lies (the outside of a
+    /// dielectric).
+    pub fn sample(&self, wo: V3, n: V3, front: bool, u: (f32, f32, f32)) -> Option<BsdfSample> {
+        let co = n.dot(wo);
+        if co <= 0.0 {
+            return None;
+        }
+        if let Interface::Dielectric { ior } = self.interface {
+            let eta = if front { ior } else { 1.0 / ior };
+            return self.sample_dielectric(wo, n, eta, u);
+        }
+        let (u0, u1, u2) = u;
+        let mut acc = 0.0;
+        let mut pick = 4;
+        for (k, w) in self.weights.iter().enumerate() {
+            acc += w;
+            if u0 < acc && *w > 0.0 {
+                pick = k;
+                break;
+            }
+        }
+        if pick == 4 {
+            pick = (0..4).rev().find(|&k| self.weights[k] > 0.0)?;
+        }
+        let (t, b) = n.frame();
+        let wi = match pick {
+            0 | 1 => {
+                let d = cosine_hemisphere(u1, u2);
+                let local = t * d.x + b * d.y + n * d.z;
+                if pick == 0 {
+                    local
+                } else {
+                    -local
+                }
+            }
+            2 => {
+                if self.rs_alpha <= 0.0 {
+                    return Some(BsdfSample::delta(reflect(wo, n), self.rs / self.weights[2]));
+                }
+                let h = ward_half(u1, u2, self.rs_alpha, n, t, b);
+                let wi = reflect(wo, h);
+                if wi.dot(n) <= 0.0 {
+                    return None;
+                }
+                wi
+            }
+            _ => {
+                if self.ts_alpha <= 0.0 || self.interface == Interface::ThinPane {
+                    let mut s = BsdfSample::delta(-wo, self.ts / self.weights[3]);
+                    s.straight = true;
+                    return Some(s);
+                }
+                let h = ward_half(u1, u2, self.ts_alpha, n, t, b);
+                let r = reflect(wo, h);
+                if r.dot(n) <= 0.0 {
+                    return None;
+                }
+                r - n * (2.0 * r.dot(n))
+            }
+        };
+        let (f, pdf) = self.eval(wo, wi, n);
+        if pdf <= 0.0 || f.is_black() {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            weight: f / pdf,
+            pdf,
+            delta: false,
+            straight: false,
+        })
+    }
+
+    /// Fresnel reflection or refraction; `eta` is the index ratio across the interface
+    /// seen from `wo` (n_t / n_i).
+    fn sample_dielectric(&self, wo: V3, n: V3, eta: f32, u: (f32, f32, f32)) -> Option<BsdfSample> {
+        let cos_o = n.dot(wo);
+        let sin2_t = (1.0 - cos_o * cos_o) / (eta * eta);
+        let reflect_dir = reflect(wo, n);
+        let colour = V3::ONE;
+        if sin2_t >= 1.0 {
+            return Some(BsdfSample::delta(reflect_dir, colour));
+        }
+        let cos_t = (1.0 - sin2_t).sqrt();
+        let fr = fresnel_dielectric(cos_o, cos_t, eta);
+        if u.0 < fr {
+            Some(BsdfSample::delta(reflect_dir, colour))
+        } else {
+            let wi = -wo / eta + n * (cos_o / eta - cos_t);
+            // Radiance changes by (n_t/n_i)^2 across the interface; followed from the
+            // camera side that is a factor 1/eta^2.
+            let tint = self.ts_tint();
+            Some(BsdfSample::delta(
+                wi.normalized(),
+                tint * (1.0 / (eta * eta)),
+            ))
+        }
+    }
+
+    /// The transmission colour of a dielectric: `ts` relative to the total `ts + rs`
+    /// (the Fresnel term supplies the split between reflection and transmission).
+    fn ts_tint(&self) -> V3 {
+        let total = self.ts.average() + self.rs.average();
+        if total > 0.0 {
+            self.ts / total
+        } else {
+            V3::ONE
+        }
+    }
+}
+
+/// A sampled direction and its weight f·|cos|/pdf.
+#[derive(Debug, Clone, Copy)]
+pub struct BsdfSample {
+    pub wi: V3,
+    pub weight: V3,
+    /// Solid-angle density (0 for delta events).
+    pub pdf: f32,
+    pub delta: bool,
+    /// Passed straight through a thin pane (not a change of direction).
+    pub straight: bool,
+}
+
+impl BsdfSample {
+    fn delta(wi: V3, weight: V3) -> BsdfSample {
+        BsdfSample {
+            wi,
+            weight,
+            pdf: 0.0,
+            delta: true,
+            straight: false,
+        }
+    }
+}
+
+/// Mirror direction of `w` about `n`.
+#[inline]
+pub fn reflect(w: V3, n: V3) -> V3 {
+    n * (2.0 * w.dot(n)) - w
+}
+
+/// Unpolarised Fresnel reflectance at a dielectric interface.
+#[inline]
+pub fn fresnel_dielectric(cos_i: f32, cos_t: f32, eta: f32) -> f32 {
+    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// Cosine-weighted direction in the local frame (z up), Malley's method.
+#[inline]
+pub fn cosine_hemisphere(u: f32, v: f32) -> V3 {
+    let r = u.sqrt();
+    let phi = 2.0 * PI * v;
+    v3(r * phi.cos(), r * phi.sin(), (1.0 - u).max(0.0).sqrt())
+}
+
+/// Isotropic Ward BRDF value (without ρs) and the density of sampling `wi` through
+/// [`ward_half`]: f = exp(−tan²δ/α²) / (4π α² √(cosθi cosθo)) (Ward 1992, Eq. 4a),
+/// density from Walter 2005, "Notes on the Ward BRDF".
+#[inline]
+pub fn ward(wo: V3, wi: V3, n: V3, alpha: f32) -> (f32, f32) {
+    let ci = n.dot(wi);
+    let co = n.dot(wo);
+    if ci <= 0.0 || co <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let h = (wi + wo).normalized();
+    let ch = n.dot(h).max(1e-6);
+    let a2 = alpha * alpha;
+    let tan2 = (1.0 - ch * ch) / (ch * ch);
+    let e = (-tan2 / a2).exp();
+    let f = e / (4.0 * PI * a2 * (ci * co).sqrt());
+    let pdf_h = e / (PI * a2 * ch * ch * ch);
+    let pdf = pdf_h / (4.0 * h.dot(wo).max(1e-6));
+    (f, pdf)
+}
+
+/// Half vector for Ward sampling: tan²δ = −α² ln u.
+#[inline]
+fn ward_half(u1: f32, u2: f32, alpha: f32, n: V3, t: V3, b: V3) -> V3 {
+    let tan2 = -alpha * alpha * (1.0 - u1).max(1e-12).ln();
+    let cos_t = 1.0 / (1.0 + tan2).sqrt();
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = 2.0 * PI * u2;
+    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + n * cos_t).normalized()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grey(x: f32) -> V3 {
+        V3::splat(x)
+    }
+
+    #[test]
+    fn lambertian_sampling_weight_is_the_reflectance() {
+        let m = Material::new(
+            "d",
+            grey(0.6),
+            V3::ZERO,
+            V3::ZERO,
+            0.0,
+            V3::ZERO,
+            0.0,
+            Interface::Surface,
+            V3::ZERO,
+        );
+        let n = v3(0.0, 0.0, 1.0);
+        let wo = v3(0.3, 0.1, 0.9).normalized();
+        for i in 0..50 {
+            let u = ((i as f32 + 0.5) / 50.0, 0.37, (i as f32 * 0.618).fract());
+            let s = m.sample(wo, n, true, u).unwrap();
+            assert!((s.weight.x - 0.6).abs() < 1e-4);
+            assert!(s.wi.dot(n) > 0.0);
+        }
+    }
+
+    #[test]
+    fn ward_lobe_reflects_at_most_what_it_is_given_at_normal_incidence() {
+        // Numerical albedo of the Ward lobe with alpha 0.1 at normal incidence:
+        // about 1 (it is normalised for small alpha), never far above.
+        let n = v3(0.0, 0.0, 1.0);
+        let wo = n;
+        let steps = 400;
+        let mut sum = 0.0f64;
+        for i in 0..steps {
+            for j in 0..steps {
+                let ct = (i as f64 + 0.5) / steps as f64;
+                let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / steps as f64;
+                let st = (1.0 - ct * ct).sqrt();
+                let wi = v3((st * phi.cos()) as f32, (st * phi.sin()) as f32, ct as f32);
+                let (f, _) = ward(wo, wi, n, 0.1);
+                sum += f as f64
+                    * ct
+                    * (1.0 / steps as f64)
+                    * (2.0 * std::f64::consts::PI / steps as f64);
+            }
+        }
+        assert!((0.9..1.05).contains(&sum), "albedo {sum}");
+    }
+
+    #[test]
+    fn fresnel_at_normal_incidence_for_glass() {
+        let f = fresnel_dielectric(1.0, 1.0, 1.5);
+        assert!((f - 0.04).abs() < 1e-4);
+    }
+
+    #[test]
+    fn thin_pane_passes_straight_through() {
+        let m = Material::new(
+            "g",
+            V3::ZERO,
+            V3::ZERO,
+            grey(0.08),
+            0.0,
+            grey(0.84),
+            0.0,
+            Interface::ThinPane,
+            V3::ZERO,
+        );
+        let n = v3(0.0, 0.0, 1.0);
+        let wo = v3(0.2, 0.0, 1.0).normalized();
+        let s = m.sample(wo, n, true, (0.99, 0.5, 0.5)).unwrap();
+        assert!(s.straight && s.delta);
+        assert!((s.wi + wo).length() < 1e-6);
+        assert_eq!(m.pass_through(), Some(grey(0.84)));
+    }
+}

@@ -1,0 +1,248 @@
+//! Rendering a picture: pixels sampled in passes over the whole image (so a stopped
+//! render is a complete picture with fewer samples), rows in parallel with rayon,
+//! optional adaptive sampling to a noise target, a per-pixel variance estimate, and a
+//! progress callback.
+
+use crate::error::{RenderError, Result};
+use crate::integrator::{radiance, Settings};
+use crate::math::{Ray, V3};
+use crate::sampler::{pixel_seed, Sampler};
+use crate::scene::Scene;
+use candela_image::view::{Projection, View};
+use candela_image::{Channels, Colorimetry, Image};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Most pixels a render may have (refused before anything is allocated).
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// What to render.
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    pub width: u32,
+    pub height: u32,
+    pub view: View,
+    /// Samples per pixel (the most, with a noise target).
+    pub spp: u32,
+    /// Relative standard error of a pixel's luminance to stop at (adaptive sampling);
+    /// `None` renders `spp` everywhere.
+    pub noise: Option<f32>,
+    pub seed: u32,
+    pub settings: Settings,
+}
+
+/// Progress of a render.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    /// Samples taken so far, and the most there can be.
+    pub samples: u64,
+    pub total: u64,
+    /// Rays traced so far (camera, scattered and shadow rays are counted as paths of
+    /// samples; this is the sample count times an average path length estimate).
+    pub pass: u32,
+}
+
+/// A finished (or stopped) render.
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    /// Output picture: linear sRGB primaries, D65 white, W/sr/m^2 with 179 lm/W.
+    pub image: Image,
+    /// Per-pixel variance of the mean luminance estimate (Radiance units²).
+    pub variance: Vec<f32>,
+    /// Samples per pixel taken.
+    pub samples: Vec<u32>,
+    /// Was it stopped before the end?
+    pub stopped: bool,
+    pub total_samples: u64,
+}
+
+/// Radiance's `normaspect` with square pixels: shrinks one of `x`, `y` so the
+/// picture has the view's aspect.
+pub fn fit_resolution(view_aspect: f64, x: u32, y: u32) -> (u32, u32) {
+    let (xf, yf) = (x as f64, y as f64);
+    if view_aspect * xf > yf {
+        (((yf / view_aspect) + 0.5).max(1.0) as u32, y)
+    } else {
+        (x, ((xf * view_aspect) + 0.5).max(1.0) as u32)
+    }
+}
+
+/// One image row's accumulators, handed to a worker.
+type RowSlices<'a> = (
+    usize,
+    &'a mut [[f64; 3]],
+    &'a mut [f64],
+    &'a mut [f64],
+    &'a mut [u32],
+    &'a [bool],
+);
+
+struct Accum {
+    sum: Vec<[f64; 3]>,
+    lum: Vec<f64>,
+    lum2: Vec<f64>,
+    n: Vec<u32>,
+}
+
+/// Renders `scene`; `progress` is called after each pass, `stop` ends early.
+pub fn render(
+    scene: &Scene,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Rendered> {
+    let (w, h) = (opts.width, opts.height);
+    if w == 0 || h == 0 || (w as u64) * (h as u64) > MAX_PIXELS {
+        return Err(RenderError::Options(format!(
+            "resolution {w} x {h}: need at least 1 x 1 and at most {MAX_PIXELS} pixels"
+        )));
+    }
+    if opts.spp == 0 {
+        return Err(RenderError::Options("--spp must be at least 1".into()));
+    }
+    let proj: Projection = opts.view.projection()?;
+    let colour = scene
+        .colour
+        .as_ref()
+        .ok_or_else(|| RenderError::Options("scene has no colour setup".into()))?;
+    let n = (w * h) as usize;
+    let mut acc = Accum {
+        sum: vec![[0.0; 3]; n],
+        lum: vec![0.0; n],
+        lum2: vec![0.0; n],
+        n: vec![0; n],
+    };
+    let mut active: Vec<bool> = vec![true; n];
+    let total = opts.spp as u64 * n as u64;
+    let done = AtomicU64::new(0);
+    let mut taken = 0u32;
+    let mut pass = 0u32;
+    let mut stopped = false;
+    while taken < opts.spp {
+        if stop.load(Ordering::Relaxed) {
+            stopped = true;
+            break;
+        }
+        // Passes of 1, 1, 2, 4, 8, ... samples (at most 16), so that early pictures
+        // come fast and later passes amortise the noise test.
+        let batch = if pass < 2 {
+            1
+        } else {
+            (1u32 << (pass - 1)).min(16)
+        }
+        .min(opts.spp - taken);
+        let rows: Vec<RowSlices> = acc
+            .sum
+            .chunks_mut(w as usize)
+            .zip(acc.lum.chunks_mut(w as usize))
+            .zip(acc.lum2.chunks_mut(w as usize))
+            .zip(acc.n.chunks_mut(w as usize))
+            .zip(active.chunks(w as usize))
+            .enumerate()
+            .map(|(y, ((((s, l), l2), c), a))| (y, s, l, l2, c, a))
+            .collect();
+        rows.into_par_iter()
+            .for_each(|(y, sum, lum, lum2, cnt, act)| {
+                if stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let mut local = 0u64;
+                for x in 0..w as usize {
+                    if !act[x] {
+                        continue;
+                    }
+                    let seed = pixel_seed(x as u32, y as u32, opts.seed);
+                    for _ in 0..batch {
+                        let mut smp = Sampler::new(seed, cnt[x]);
+                        let (jx, jy) = smp.next2();
+                        let px = (x as f64 + jx as f64) / w as f64;
+                        let py = 1.0 - (y as f64 + jy as f64) / h as f64;
+                        let c = match proj.ray(px, py) {
+                            Some((o, d)) => {
+                                let ray = Ray::new(V3::from_f64(o), V3::from_f64(d).normalized());
+                                let c = radiance(scene, ray, &mut smp, &opts.settings);
+                                if c.is_finite() {
+                                    c
+                                } else {
+                                    V3::ZERO
+                                }
+                            }
+                            None => V3::ZERO,
+                        };
+                        sum[x][0] += c.x as f64;
+                        sum[x][1] += c.y as f64;
+                        sum[x][2] += c.z as f64;
+                        let yl = colour.luminance([c.x, c.y, c.z]) as f64;
+                        lum[x] += yl;
+                        lum2[x] += yl * yl;
+                        cnt[x] += 1;
+                        local += 1;
+                    }
+                }
+                done.fetch_add(local, Ordering::Relaxed);
+            });
+        taken += batch;
+        pass += 1;
+        if let Some(target) = opts.noise {
+            // A pixel is done when the standard error of its mean luminance is below
+            // `target` of the mean (after at least 8 samples).
+            let mut left = 0usize;
+            for (i, act) in active.iter_mut().enumerate() {
+                if !*act {
+                    continue;
+                }
+                let k = acc.n[i] as f64;
+                if k >= 8.0 {
+                    let mean = acc.lum[i] / k;
+                    let var = (acc.lum2[i] / k - mean * mean).max(0.0) / (k - 1.0);
+                    if var.sqrt() <= target as f64 * mean.abs().max(1e-9) {
+                        *act = false;
+                        continue;
+                    }
+                }
+                left += 1;
+            }
+            if left == 0 {
+                break;
+            }
+        }
+        progress(Progress {
+            samples: done.load(Ordering::Relaxed),
+            total,
+            pass,
+        });
+    }
+    if stop.load(Ordering::Relaxed) {
+        stopped = true;
+    }
+    let mut img = Image::new(w, h, Channels::Rgb)?;
+    img.colorimetry = Colorimetry::srgb();
+    img.view = Some(opts.view.to_view_string());
+    let mut variance = vec![0f32; n];
+    {
+        let data = img.data_mut();
+        for i in 0..n {
+            let k = acc.n[i].max(1) as f64;
+            let c = [
+                (acc.sum[i][0] / k) as f32,
+                (acc.sum[i][1] / k) as f32,
+                (acc.sum[i][2] / k) as f32,
+            ];
+            let o = colour.to_output(c);
+            data[3 * i..3 * i + 3].copy_from_slice(&o);
+            let mean = acc.lum[i] / k;
+            variance[i] = if k > 1.0 {
+                ((acc.lum2[i] / k - mean * mean).max(0.0) / (k - 1.0)) as f32
+            } else {
+                0.0
+            };
+        }
+    }
+    Ok(Rendered {
+        image: img,
+        variance,
+        samples: acc.n,
+        stopped,
+        total_samples: done.load(Ordering::Relaxed),
+    })
+}

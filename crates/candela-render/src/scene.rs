@@ -1,0 +1,471 @@
+//! A scene ready for rendering: primitives in a BVH, materials, emitters, luminaires and
+//! the environment, with ray queries and light sampling for next-event estimation.
+
+use crate::bvh::{Aabb, Bvh};
+use crate::geometry::{hit_sphere, hit_triangle, Sheared, Sphere, Triangle};
+use crate::light::{
+    sample_cone, sample_shape, sphere_pdf_area, Emitter, Environment, Luminaire, PowerTable,
+    Profile, Shape,
+};
+use crate::material::Material;
+use crate::math::{offset_origin, Ray, V3};
+
+/// Which primitive a hit is on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Prim {
+    Triangle(u32),
+    Sphere(u32),
+}
+
+/// A ray–surface intersection.
+#[derive(Debug, Clone, Copy)]
+pub struct Hit {
+    pub t: f32,
+    pub p: V3,
+    /// Geometric unit normal as the primitive defines it (front side).
+    pub ng: V3,
+    /// Shading unit normal on the same side as `ng`.
+    pub ns: V3,
+    pub material: u32,
+    pub prim: Prim,
+    /// The ray arrived on the front side.
+    pub front: bool,
+}
+
+/// Counts gathered while building, for reports and warnings.
+#[derive(Debug, Clone, Default)]
+pub struct SceneStats {
+    pub faces: u64,
+    pub triangles: u64,
+    pub degenerate_faces: u64,
+    pub spheres: u64,
+    pub emitters: u64,
+    pub luminaires: u64,
+    pub warnings: Vec<String>,
+}
+
+/// A light sample towards a shading point.
+#[derive(Debug, Clone, Copy)]
+pub struct LightSample {
+    pub wi: V3,
+    pub dist: f32,
+    /// Incident radiance (or intensity / distance² for point sources).
+    pub value: V3,
+    /// Solid-angle density including the choice of light (0 for point sources and
+    /// anything else only light sampling can find).
+    pub pdf: f32,
+}
+
+/// Probabilities of the four light-sampling strategies.
+#[derive(Debug, Clone, Copy, Default)]
+struct Strategy {
+    emitters: f32,
+    points: f32,
+    sky: f32,
+    sun: f32,
+}
+
+/// The renderable scene.
+#[derive(Debug, Clone, Default)]
+pub struct Scene {
+    pub triangles: Vec<Triangle>,
+    pub spheres: Vec<Sphere>,
+    pub materials: Vec<Material>,
+    pub emitters: Vec<Emitter>,
+    pub luminaires: Vec<Luminaire>,
+    pub environment: Option<Environment>,
+    pub stats: SceneStats,
+    /// Rendering space, dominant illuminant and output conversion.
+    pub colour: Option<crate::colour::ColourSetup>,
+    tri_emitter: Vec<u32>,
+    sphere_emitter: Vec<u32>,
+    points: Vec<usize>,
+    emitter_table: PowerTable,
+    point_table: PowerTable,
+    portals: Vec<u32>,
+    portal_table: PowerTable,
+    portal_area: f32,
+    strategy: Strategy,
+    bvh: Bvh,
+    bounds: Option<Aabb>,
+}
+
+const NONE: u32 = u32::MAX;
+/// Thin panes a shadow ray may cross before it counts as blocked.
+const MAX_PANES: usize = 16;
+
+impl Scene {
+    /// Builds the acceleration structure and the light tables; call after adding
+    /// primitives, emitters, luminaires and the environment.
+    pub fn finish(&mut self) {
+        let mut bounds: Vec<Aabb> = self.triangles.iter().map(Triangle::bounds).collect();
+        bounds.extend(self.spheres.iter().map(Sphere::bounds));
+        self.bounds = bounds.iter().copied().reduce(Aabb::union);
+        self.bvh = Bvh::build(&bounds);
+        self.tri_emitter = vec![NONE; self.triangles.len()];
+        self.sphere_emitter = vec![NONE; self.spheres.len()];
+        for (k, e) in self.emitters.iter().enumerate() {
+            match e.shape {
+                Shape::Triangle(i) => self.tri_emitter[i as usize] = k as u32,
+                Shape::Sphere(i) => self.sphere_emitter[i as usize] = k as u32,
+            }
+        }
+        let powers: Vec<f32> = self.emitters.iter().map(|e| e.power).collect();
+        self.emitter_table = PowerTable::new(&powers);
+        self.points = (0..self.luminaires.len())
+            .filter(|&k| self.luminaires[k].area <= 0.0)
+            .collect();
+        let pp: Vec<f32> = self
+            .points
+            .iter()
+            .map(|&k| self.luminaires[k].power)
+            .collect();
+        self.point_table = PowerTable::new(&pp);
+        self.portals = (0..self.triangles.len() as u32)
+            .filter(|&i| {
+                self.materials[self.triangles[i as usize].material as usize]
+                    .pass_through()
+                    .is_some()
+            })
+            .collect();
+        let areas: Vec<f32> = self
+            .portals
+            .iter()
+            .map(|&i| self.triangles[i as usize].area())
+            .collect();
+        self.portal_area = areas.iter().sum();
+        self.portal_table = PowerTable::new(&areas);
+        let mut s = Strategy {
+            emitters: if self.emitters.is_empty() { 0.0 } else { 1.0 },
+            points: if self.points.is_empty() { 0.0 } else { 1.0 },
+            sky: if self.environment.is_some() { 1.0 } else { 0.0 },
+            sun: if self.environment.as_ref().is_some_and(|e| e.sun.is_some()) {
+                1.0
+            } else {
+                0.0
+            },
+        };
+        let total = s.emitters + s.points + s.sky + s.sun;
+        if total > 0.0 {
+            s.emitters /= total;
+            s.points /= total;
+            s.sky /= total;
+            s.sun /= total;
+        }
+        self.strategy = s;
+    }
+
+    /// Does anything emit light?
+    pub fn has_lights(&self) -> bool {
+        !self.emitters.is_empty() || !self.luminaires.is_empty() || self.environment.is_some()
+    }
+
+    /// Bounds of all geometry.
+    pub fn bounds(&self) -> Option<Aabb> {
+        self.bounds
+    }
+
+    /// Nearest hit along `ray` before `t_max`.
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        let sheared = Sheared::new(ray);
+        let n_tri = self.triangles.len() as u32;
+        let mut best: Option<(f32, u32, [f32; 3])> = None;
+        self.bvh.traverse(ray, t_max, |id, tm| {
+            if id < n_tri {
+                if let Some((t, bc)) =
+                    hit_triangle(ray, &sheared, &self.triangles[id as usize], 0.0, tm)
+                {
+                    best = Some((t, id, bc));
+                    return Some(t);
+                }
+            } else if let Some(t) = hit_sphere(ray, &self.spheres[(id - n_tri) as usize], 0.0, tm) {
+                best = Some((t, id, [0.0; 3]));
+                return Some(t);
+            }
+            Some(tm)
+        });
+        let (t, id, bc) = best?;
+        let p = ray.at(t);
+        let (ng, ns, material, prim) = if id < n_tri {
+            let tri = &self.triangles[id as usize];
+            let ng = tri.cross().normalized();
+            let ns = match tri.n {
+                Some(n) => {
+                    let s = (n[0] * bc[0] + n[1] * bc[1] + n[2] * bc[2]).normalized();
+                    if s.dot(ng) < 0.0 {
+                        -s
+                    } else {
+                        s
+                    }
+                }
+                None => ng,
+            };
+            (ng, ns, tri.material, Prim::Triangle(id))
+        } else {
+            let s = &self.spheres[(id - n_tri) as usize];
+            let ng = (p - s.centre).normalized();
+            (ng, ng, s.material, Prim::Sphere(id - n_tri))
+        };
+        Some(Hit {
+            t,
+            p,
+            ng,
+            ns,
+            material,
+            prim,
+            front: ray.d.dot(ng) < 0.0,
+        })
+    }
+
+    /// Transmittance from `p` (on a surface with normal `n`) along unit `d` over
+    /// `dist`: zero when blocked, the product of thin panes' `ts` otherwise.
+    pub fn transmittance(&self, p: V3, n: V3, d: V3, dist: f32) -> V3 {
+        let mut o = offset_origin(p, n, d);
+        let mut left = dist * (1.0 - 1e-4) - (o - p).dot(d);
+        let mut through = V3::ONE;
+        for _ in 0..MAX_PANES {
+            let ray = Ray::new(o, d);
+            let Some(h) = self.intersect(&ray, left) else {
+                return through;
+            };
+            match self.materials[h.material as usize].pass_through() {
+                Some(ts) => {
+                    through = through.times(ts);
+                    if through.is_black() {
+                        return V3::ZERO;
+                    }
+                    o = offset_origin(h.p, h.ng, d);
+                    left -= h.t + (o - h.p).dot(d);
+                }
+                None => return V3::ZERO,
+            }
+        }
+        V3::ZERO
+    }
+
+    /// Emitted radiance leaving a hit back along `-d` (the ray direction `d`).
+    pub fn emitted(&self, h: &Hit, d: V3) -> V3 {
+        let e = match h.prim {
+            Prim::Triangle(i) => self.tri_emitter.get(i as usize),
+            Prim::Sphere(i) => self.sphere_emitter.get(i as usize),
+        };
+        let Some(&e) = e else { return V3::ZERO };
+        if e == NONE {
+            return V3::ZERO;
+        }
+        self.emitter_radiance(e as usize, h.ng, d)
+    }
+
+    fn emitter_radiance(&self, e: usize, n_out: V3, d: V3) -> V3 {
+        let cos = -d.dot(n_out);
+        if cos <= 0.0 {
+            return V3::ZERO;
+        }
+        match &self.emitters[e].profile {
+            Profile::Uniform(l) => *l,
+            Profile::Goniometric(k) => {
+                let lum = &self.luminaires[*k];
+                let c = -d.dot(lum.down());
+                if c <= 1e-4 || lum.area <= 0.0 {
+                    return V3::ZERO;
+                }
+                lum.intensity(-d) / (lum.area * c)
+            }
+        }
+    }
+
+    /// Density (solid angle, with the light choice) with which light sampling from
+    /// `from` would have found the emitter point `h`, for MIS.
+    pub fn emitter_pdf(&self, from: V3, h: &Hit) -> f32 {
+        let (e, pdf_area) = match h.prim {
+            Prim::Triangle(i) => {
+                let e = self.tri_emitter[i as usize];
+                if e == NONE {
+                    return 0.0;
+                }
+                (e, 1.0 / self.triangles[i as usize].area().max(1e-12))
+            }
+            Prim::Sphere(i) => {
+                let e = self.sphere_emitter[i as usize];
+                if e == NONE {
+                    return 0.0;
+                }
+                (
+                    e,
+                    sphere_pdf_area(&self.spheres[i as usize], from, h.p, h.ng),
+                )
+            }
+        };
+        let w = h.p - from;
+        let d2 = w.length2();
+        let cos = (h.ng.dot(w) / d2.sqrt()).abs().max(1e-6);
+        self.strategy.emitters * self.emitter_table.prob(e as usize) * pdf_area * d2 / cos
+    }
+
+    /// Radiance of the environment along `d` split into sky and sun, each with the
+    /// density light sampling gives that direction from `from`.
+    pub fn environment(&self, from: V3, d: V3) -> (V3, f32, V3, f32) {
+        let Some(env) = &self.environment else {
+            return (V3::ZERO, 0.0, V3::ZERO, 0.0);
+        };
+        let sky = env.sky_radiance(d);
+        let sky_pdf = self.strategy.sky * self.sky_pdf(env, from, d);
+        let (sun, sun_pdf) = match env.sun {
+            Some(s) if d.dot(s.dir) >= s.cos_max => {
+                (s.radiance, self.strategy.sun / s.solid_angle())
+            }
+            _ => (V3::ZERO, 0.0),
+        };
+        (sky, sky_pdf, sun, sun_pdf)
+    }
+
+    fn sky_pdf(&self, env: &Environment, from: V3, d: V3) -> f32 {
+        let table = env.sky_pdf(d);
+        if self.portals.is_empty() {
+            return table;
+        }
+        0.5 * table + 0.5 * self.portal_pdf(from, d)
+    }
+
+    /// Density of choosing `d` by sampling a point on the portal panes uniformly.
+    fn portal_pdf(&self, from: V3, d: V3) -> f32 {
+        let ray = Ray::new(from, d);
+        let s = Sheared::new(&ray);
+        let mut pdf = 0.0;
+        for &i in &self.portals {
+            let t = &self.triangles[i as usize];
+            if let Some((dist, _)) = hit_triangle(&ray, &s, t, 1e-5, f32::INFINITY) {
+                let cos = t.cross().normalized().dot(d).abs().max(1e-6);
+                pdf += dist * dist / (cos * self.portal_area);
+            }
+        }
+        pdf
+    }
+
+    /// One light sample for a shading point `p` with geometric normal `ng` from four
+    /// uniform numbers; visibility is tested (thin panes tint it).
+    pub fn sample_light(&self, p: V3, ng: V3, u: [f32; 4]) -> Option<LightSample> {
+        let s = self.strategy;
+        let pick = u[0];
+        let (e_end, p_end, s_end) = (
+            s.emitters,
+            s.emitters + s.points,
+            s.emitters + s.points + s.sky,
+        );
+        let mut sample = if pick < e_end {
+            self.sample_emitter(p, [pick / s.emitters, u[1], u[2]])?
+        } else if pick < p_end {
+            self.sample_point(p, (pick - e_end) / s.points)?
+        } else if pick < s_end {
+            self.sample_sky(p, [(pick - p_end) / s.sky, u[1], u[2], u[3]])?
+        } else {
+            let env = self.environment.as_ref()?;
+            let sun = env.sun?;
+            let wi = sample_cone(sun.dir, sun.cos_max, u[1], u[2]);
+            // The sun's density, and the sky's for the same direction (MIS needs the
+            // whole light-sampling density of the direction).
+            LightSample {
+                wi,
+                dist: f32::INFINITY,
+                value: sun.radiance + env.sky_radiance(wi),
+                pdf: s.sun / sun.solid_angle() + s.sky * self.sky_pdf(env, p, wi),
+            }
+        };
+        let dist = if sample.dist.is_finite() {
+            sample.dist
+        } else {
+            1e30
+        };
+        let tr = self.transmittance(p, ng, sample.wi, dist);
+        if tr.is_black() {
+            return None;
+        }
+        sample.value = sample.value.times(tr);
+        Some(sample)
+    }
+
+    fn sample_emitter(&self, p: V3, u: [f32; 3]) -> Option<LightSample> {
+        let (e, prob) = self.emitter_table.pick(u[0])?;
+        let em = &self.emitters[e];
+        let q = sample_shape(em.shape, &self.triangles, &self.spheres, p, u[1], u[2])?;
+        let w = q.p - p;
+        let d2 = w.length2();
+        if d2 <= 0.0 {
+            return None;
+        }
+        let dist = d2.sqrt();
+        let wi = w / dist;
+        let value = self.emitter_radiance(e, q.n, wi);
+        if value.is_black() {
+            return None;
+        }
+        let cos = q.n.dot(-wi).abs().max(1e-6);
+        Some(LightSample {
+            wi,
+            dist,
+            value,
+            pdf: self.strategy.emitters * prob * q.pdf_area * d2 / cos,
+        })
+    }
+
+    fn sample_point(&self, p: V3, u: f32) -> Option<LightSample> {
+        let (k, prob) = self.point_table.pick(u)?;
+        let lum = &self.luminaires[self.points[k]];
+        let w = lum.position - p;
+        let d2 = w.length2();
+        if d2 <= 0.0 {
+            return None;
+        }
+        let dist = d2.sqrt();
+        let wi = w / dist;
+        let value = lum.intensity(-wi) / (d2 * self.strategy.points * prob);
+        Some(LightSample {
+            wi,
+            dist,
+            value,
+            pdf: 0.0,
+        })
+    }
+
+    fn sample_sky(&self, p: V3, u: [f32; 4]) -> Option<LightSample> {
+        let env = self.environment.as_ref()?;
+        let wi = if !self.portals.is_empty() && u[0] < 0.5 {
+            let (k, _) = self.portal_table.pick(u[3])?;
+            let q = self.triangles[self.portals[k] as usize].sample(u[1], u[2]);
+            (q - p).normalized()
+        } else {
+            env.sample_sky(u[1], u[2]).0
+        };
+        let mut value = env.sky_radiance(wi);
+        let mut pdf = self.strategy.sky * self.sky_pdf(env, p, wi);
+        if let Some(sun) = env.sun {
+            if wi.dot(sun.dir) >= sun.cos_max {
+                value += sun.radiance;
+                pdf += self.strategy.sun / sun.solid_angle();
+            }
+        }
+        if pdf <= 0.0 {
+            return None;
+        }
+        Some(LightSample {
+            wi,
+            dist: f32::INFINITY,
+            value,
+            pdf,
+        })
+    }
+}
+
+impl Scene {
+    /// Adds a gensky sky (and its sun) as the environment, in the scene's colours:
+    /// both daylight components take the D65 spectrum.
+    pub fn set_sky(&mut self, sky: candela_scene::sky::Sky) {
+        let d65 = candela_color::illuminant::by_name("D65").expect("D65 is tabulated");
+        let c = self
+            .colour
+            .as_ref()
+            .map(|c| V3::from_f64(c.unit_luminance_rgb(&d65)))
+            .unwrap_or(V3::ONE);
+        self.environment = Some(Environment::new(sky, c, c));
+    }
+}
