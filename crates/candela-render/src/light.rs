@@ -97,11 +97,11 @@ pub struct Environment {
 }
 
 impl Environment {
-    /// An environment from a gensky sky; the sun disc has gensky's 0.533° diameter.
+    /// An environment from a gensky sky; the sun disc has the 0.5° diameter of gensky's `source`.
     pub fn new(sky: Sky, sky_colour: V3, sun_colour: V3) -> Environment {
         let sun = sky.solar_radiance.map(|s| Sun {
             dir: V3::from_f64(sky.sun).normalized(),
-            cos_max: (0.5f64 * 0.533f64).to_radians().cos() as f32,
+            cos_max: 0.25f64.to_radians().cos() as f32,
             radiance: sun_colour * s as f32,
         });
         let table = DirectionTable::new(64, 128, |d| sky.radiance(d.to_f64()) as f32);

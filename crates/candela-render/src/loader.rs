@@ -153,11 +153,9 @@ impl Collector {
         let path = args[1];
         let mut multiplier = 1.0;
         let mut i = 2;
-        while i < args.len() && (args[i] == "-m" || args[i] == "-t") {
-            if args[i] == "-m" {
-                multiplier = args[i + 1].parse().map_err(|_| ErrorKind::ArgType)?;
-            }
-            i += 2;
+        if args.get(2) == Some(&"-m") {
+            multiplier = args[3].parse().map_err(|_| ErrorKind::ArgType)?;
+            i = 4;
         }
         let spec = if i < args.len() {
             Some(XfSpec::parse(&args[i..])?)
@@ -402,8 +400,10 @@ fn convert_material(name: &str, m: &candela_scene::mgf::Material, setup: &Colour
         && m.ts_a <= 0.01;
     let interface = if glassy && !m.two_sided {
         Interface::Dielectric { ior: m.nr as f32 }
+    } else if glassy {
+        Interface::ThinPane { ior: m.nr as f32 }
     } else if m.ts > 0.0 && m.ts_a <= 0.0 {
-        Interface::ThinPane
+        Interface::ThinPane { ior: 0.0 }
     } else {
         Interface::Surface
     };

@@ -17,7 +17,11 @@ pub enum Interface {
     Surface,
     /// A thin two-sided pane: `ts` with zero roughness passes light straight through
     /// (mgf2rad's `glass`/`trans` straight component). Shadow rays pass through too.
-    ThinPane,
+    /// With `ior` above 1 it is glass: transmission and reflection follow the angle as
+    /// in Radiance's `glass` (two Fresnel surfaces with multiple internal reflections,
+    /// the transmissivity `ts + rs` raised to the path length); with `ior` 0 they are
+    /// the constant `ts` and `rs`.
+    ThinPane { ior: f32 },
     /// A one-sided boundary between air (front) and a medium of index `ior` (back)
     /// (mgf2rad's `dielectric`).
     Dielectric { ior: f32 },
@@ -100,6 +104,9 @@ impl Material {
     pub fn has_smooth_lobe(&self) -> bool {
         let delta_rs = self.rs_alpha <= 0.0;
         let delta_ts = self.ts_alpha <= 0.0 || self.interface != Interface::Surface;
+        if self.is_pane() {
+            return self.weights[0] > 0.0 || self.weights[1] > 0.0;
+        }
         self.weights[0] > 0.0
             || self.weights[1] > 0.0
             || (self.weights[2] > 0.0
@@ -108,9 +115,40 @@ impl Material {
             || (self.weights[3] > 0.0 && !delta_ts)
     }
 
-    /// Straight-through transmittance for shadow rays, when this is a thin pane.
-    pub fn pass_through(&self) -> Option<V3> {
-        (self.interface == Interface::ThinPane).then_some(self.ts)
+    /// Is this a thin pane (shadow rays pass through it)?
+    pub fn is_pane(&self) -> bool {
+        matches!(self.interface, Interface::ThinPane { .. })
+    }
+
+    /// A thin pane's straight-through transmittance and mirror reflectance at `cos`
+    /// (the absolute cosine of incidence); `None` for other materials.
+    pub fn pane(&self, cos: f32) -> Option<(V3, V3)> {
+        let Interface::ThinPane { ior } = self.interface else {
+            return None;
+        };
+        if ior <= 1.0 {
+            return Some((self.ts, if self.rs_alpha <= 0.0 { self.rs } else { V3::ZERO }));
+        }
+        let tn = self.ts + self.rs;
+        let c = cos.clamp(1e-4, 1.0);
+        let cos_t = (1.0 - (1.0 - c * c) / (ior * ior)).max(0.0).sqrt().max(1e-4);
+        let sq = |x: f32| x * x;
+        let r_perp = sq((c - ior * cos_t) / (c + ior * cos_t));
+        let r_par = sq((1.0 / c - ior / cos_t) / (1.0 / c + ior / cos_t));
+        let chan = |t: f32| {
+            let d = t.max(0.0).powf(1.0 / cos_t);
+            let tr = |r: f32| sq(1.0 - r) * d / (1.0 - sq(r * d));
+            let rf = |r: f32| r * (1.0 + (1.0 - 2.0 * r) * d * d) / (1.0 - sq(r * d));
+            (0.5 * (tr(r_perp) + tr(r_par)), 0.5 * (rf(r_perp) + rf(r_par)))
+        };
+        let (x, y, z) = (chan(tn.x), chan(tn.y), chan(tn.z));
+        Some((v3(x.0, y.0, z.0), v3(x.1, y.1, z.1)))
+    }
+
+    /// Straight-through transmittance for shadow rays crossing at `cos`, when this is
+    /// a thin pane.
+    pub fn pass_through(&self, cos: f32) -> Option<V3> {
+        self.pane(cos).map(|(t, _)| t)
     }
 
     /// BSDF × |cos θi| for the smooth lobes, and the density with which
@@ -165,6 +203,22 @@ impl Material {
             let eta = if front { ior } else { 1.0 / ior };
             return self.sample_dielectric(wo, n, eta, u);
         }
+        if let Some((t, r)) = self.pane(co) {
+            // Mirror reflection or straight transmission, chosen by their strengths;
+            // diffuse parts of a pane are not sampled here (mgf2rad's glass has none).
+            let (wt, wr) = (t.average(), r.average());
+            if wt + wr <= 0.0 {
+                return None;
+            }
+            let pr = wr / (wt + wr);
+            return Some(if u.0 < pr {
+                BsdfSample::delta(reflect(wo, n), r / pr)
+            } else {
+                let mut s = BsdfSample::delta(-wo, t / (1.0 - pr));
+                s.straight = true;
+                s
+            });
+        }
         let (u0, u1, u2) = u;
         let mut acc = 0.0;
         let mut pick = 4;
@@ -201,7 +255,7 @@ impl Material {
                 wi
             }
             _ => {
-                if self.ts_alpha <= 0.0 || self.interface == Interface::ThinPane {
+                if self.ts_alpha <= 0.0 {
                     let mut s = BsdfSample::delta(-wo, self.ts / self.weights[3]);
                     s.straight = true;
                     return Some(s);
@@ -413,7 +467,7 @@ mod tests {
             0.0,
             grey(0.84),
             0.0,
-            Interface::ThinPane,
+            Interface::ThinPane { ior: 0.0 },
             V3::ZERO,
         );
         let n = v3(0.0, 0.0, 1.0);
@@ -421,6 +475,18 @@ mod tests {
         let s = m.sample(wo, n, true, (0.99, 0.5, 0.5)).unwrap();
         assert!(s.straight && s.delta);
         assert!((s.wi + wo).length() < 1e-6);
-        assert_eq!(m.pass_through(), Some(grey(0.84)));
+        assert_eq!(m.pass_through(0.5), Some(grey(0.84)));
+    }
+
+    #[test]
+    fn glass_pane_follows_radiance_glass() {
+        // Transmissivity d = 0.92, n = 1.52: at normal incidence R = ((n-1)/(n+1))^2 =
+        // 0.0426 and T = (1-R)^2 d / (1 - R^2 d^2) = 0.8446; far less at grazing.
+        let m = Material::new("g", V3::ZERO, V3::ZERO, grey(0.08), 0.0, grey(0.84), 0.0, Interface::ThinPane { ior: 1.52 }, V3::ZERO);
+        let (t0, r0) = m.pane(1.0).unwrap();
+        assert!((t0.x - 0.8446).abs() < 0.001, "{t0:?}");
+        assert!((r0.x - 0.0757).abs() < 0.001, "{r0:?}");
+        let (t80, _) = m.pane(80f32.to_radians().cos()).unwrap();
+        assert!(t80.x < 0.5 * t0.x);
     }
 }

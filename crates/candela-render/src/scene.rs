@@ -123,9 +123,7 @@ impl Scene {
         self.point_table = PowerTable::new(&pp);
         self.portals = (0..self.triangles.len() as u32)
             .filter(|&i| {
-                self.materials[self.triangles[i as usize].material as usize]
-                    .pass_through()
-                    .is_some()
+                self.materials[self.triangles[i as usize].material as usize].is_pane()
             })
             .collect();
         let areas: Vec<f32> = self
@@ -228,7 +226,7 @@ impl Scene {
             let Some(h) = self.intersect(&ray, left) else {
                 return through;
             };
-            match self.materials[h.material as usize].pass_through() {
+            match self.materials[h.material as usize].pass_through(d.dot(h.ng).abs()) {
                 Some(ts) => {
                     through = through.times(ts);
                     if through.is_black() {
