@@ -164,6 +164,10 @@ def pytest_terminal_summary(terminalreporter):
             terminalreporter.section("tone mapping: 8-bit difference from Radiance pcond")
             for line in mod.pytest_terminal_summary_lines():
                 terminalreporter.write_line(line)
+        if name.endswith("test_render") and getattr(mod, "RESULTS", None):
+            terminalreporter.section("render: candela against Radiance references")
+            for line in mod.pytest_terminal_summary_lines():
+                terminalreporter.write_line(line)
     if not _RECORDS:
         return
     tr = terminalreporter

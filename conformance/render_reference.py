@@ -96,7 +96,7 @@ SCENES = {
     "cornell": {"dir": SCENES_DIR, "mgf": "cornell.mgf", "extra": [], "vf": "cornell.vf",
                 "x": 64, "y": 64},
     "ies_spot": {"dir": SCENES_DIR, "mgf": "ies_spot.mgf", "extra": ["spot.ies"],
-                 "vf": "ies_spot.vf", "x": 64, "y": 64},
+                 "vf": "ies_spot.vf", "x": 64, "y": 64, "runs": 32},
     "skylit_room": {
         "dir": SCENES_DIR, "mgf": "skylit_room.mgf", "extra": [], "vf": "skylit_room.vf",
         "x": 64, "y": 64,
@@ -105,7 +105,7 @@ SCENES = {
                         "--lat", "52", "--lon", "4.4", "--tz", "1"],
     },
     "glossy_metal": {"dir": SCENES_DIR, "mgf": "glossy_metal.mgf", "extra": [],
-                     "vf": "glossy_metal.vf", "x": 64, "y": 64},
+                     "vf": "glossy_metal.vf", "x": 64, "y": 64, "runs": 8},
 }
 
 
@@ -125,6 +125,21 @@ def sh(cmd, cwd, env, stdin=None, stdout=None):
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr.decode()}")
     return proc.stdout
+
+
+_last_start = [0]
+
+
+def new_second():
+    """Waits until the clock's second differs from the last run's start and returns the time.
+
+    With -u+, Radiance 6 seeds its random numbers from the time in whole seconds: two runs
+    started within the same second are the same run."""
+    while int(time.time()) == _last_start[0]:
+        time.sleep(0.05)
+    t = time.time()
+    _last_start[0] = int(t)
+    return t
 
 
 def build_octree(name, work, env):
@@ -191,9 +206,10 @@ def view_args(name):
     return ["-vf", str(s["dir"] / s["vf"]), "-x", str(s["x"]), "-y", str(s["y"])]
 
 
-def build(name, runs=RUNS):
+def build(name, runs=None):
     env = radiance_env()
     s = SCENES[name]
+    runs = runs or s.get("runs", RUNS)
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix=f"ref_{name}_") as tmp:
         work = Path(tmp)
@@ -203,13 +219,16 @@ def build(name, runs=RUNS):
         rp = ["rpict", "-vf", s["vf"], "-x", str(s["x"]), "-y", str(s["y"]), *RPICT, oct_name]
         pics, secs = [], []
         for i in range(runs):
-            t = time.time()
+            t = new_second()
             (work / f"run{i}.hdr").write_bytes(sh(rp, work, env))
             secs.append(time.time() - t)
             pics.append(read_picture(work / f"run{i}.hdr", env))
             print(f"{name}: rpict run {i + 1}/{runs} {secs[-1]:.1f} s", flush=True)
         cmds.append(" ".join(rp) + f" > runN.hdr  # {runs} runs, averaged")
         pics = np.array(pics)
+        for i in range(1, runs):
+            if np.array_equal(pics[i], pics[i - 1]):
+                raise RuntimeError(f"{name}: rpict runs {i} and {i + 1} are identical (same seed)")
         mean = pics.mean(axis=0)
         lums = WHITE_EFFICACY * pics @ RADIANCE_Y
         run_means = lums.mean(axis=(1, 2))
@@ -235,7 +254,7 @@ def build(name, runs=RUNS):
             rt = ["rtrace", *RTRACE, oct_name]
             vals, tsec = [], []
             for i in range(runs):
-                t = time.time()
+                t = new_second()
                 out = sh(rt, work, env, stdin=pts.encode()).decode().split()
                 tsec.append(time.time() - t)
                 rgb = np.array(out, float).reshape(-1, 3)
@@ -292,7 +311,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("names", nargs="*", help=f"scenes ({', '.join(SCENES)}); all by default")
     ap.add_argument("--check", action="store_true", help="one cheap run compared with the stored reference")
-    ap.add_argument("--runs", type=int, default=RUNS)
+    ap.add_argument("--runs", type=int, help=f"runs per scene (default: the scene's, else {RUNS})")
     a = ap.parse_args()
     names = a.names or (["cornell"] if a.check else list(SCENES))
     for n in names:
