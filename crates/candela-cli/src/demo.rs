@@ -1,7 +1,7 @@
-//! `candela demo`: the main job. Until the renderer lands it is the seed App. C colour
-//! experiment (`demo colour`): ColorChecker patches under A, D65, F2, a 2856 K black body
-//! and A+F2, rendered naively and prefiltered in XYZ, sRGB and Sharp RGB, compared with
-//! full spectral integration by CIE 1994 ΔE*.
+//! `candela demo`: the main job, the rendered daylit office (`demo_office`), and
+//! `demo colour`, the seed App. C colour experiment: ColorChecker patches under A, D65,
+//! F2, a 2856 K black body and A+F2, rendered naively and prefiltered in XYZ, sRGB and
+//! Sharp RGB, compared with full spectral integration by CIE 1994 ΔE*.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -26,6 +26,25 @@ pub struct DemoArgs {
 
 #[derive(Debug, Subcommand)]
 enum DemoKind {
+    /// The daylit office (the default): renders out/demo.hdr, tone-maps it to
+    /// out/demo.png, writes out/demo_false.png and the work-plane illuminance.
+    Office {
+        /// Most horizontal pixels.
+        #[arg(short = 'x', default_value_t = 640)]
+        x: u32,
+        /// Most vertical pixels.
+        #[arg(short = 'y', default_value_t = 480)]
+        y: u32,
+        /// Most samples per pixel.
+        #[arg(long, default_value_t = 1024)]
+        spp: u32,
+        /// Seconds of rendering at most (the picture gets as many samples as fit).
+        #[arg(long, default_value_t = 90.0)]
+        time_limit: f64,
+        /// Samples per work-plane point.
+        #[arg(long, default_value_t = 1024)]
+        grid_spp: u32,
+    },
     /// Seed App. C: naive vs prefiltered RGB rendering of the ColorChecker, ΔE*94 against
     /// spectral integration. Writes colour_experiment.csv and colour_experiment.png.
     Colour,
@@ -33,8 +52,25 @@ enum DemoKind {
 
 /// Run the demo.
 pub fn run(args: DemoArgs) -> Result<()> {
-    match args.which.unwrap_or(DemoKind::Colour) {
-        DemoKind::Colour => colour(&args.out),
+    match args.which {
+        None => crate::demo_office::run(&args.out, &crate::demo_office::OfficeSettings::default()),
+        Some(DemoKind::Office {
+            x,
+            y,
+            spp,
+            time_limit,
+            grid_spp,
+        }) => crate::demo_office::run(
+            &args.out,
+            &crate::demo_office::OfficeSettings {
+                width: x,
+                height: y,
+                spp,
+                time_limit,
+                grid_spp,
+            },
+        ),
+        Some(DemoKind::Colour) => colour(&args.out),
     }
 }
 

@@ -55,7 +55,8 @@ fn format_value(v: f64) -> String {
     }
 }
 
-fn draw(fc: &FalseColour, title: &str, file: &Path) -> Result<()> {
+/// Draws a false-colour picture with its legend into a PNG.
+pub(crate) fn draw(fc: &FalseColour, title: &str, file: &Path) -> Result<()> {
     let (w, h) = (fc.width as u32, fc.height as u32);
     let height = h.max(220);
     let root = BitMapBackend::new(file, (w + LEGEND_WIDTH, height)).into_drawing_area();

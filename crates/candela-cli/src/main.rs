@@ -6,6 +6,7 @@
 mod chart;
 mod color;
 mod demo;
+mod demo_office;
 mod falsecolor_cmd;
 mod image_cmds;
 mod mgf_cmds;

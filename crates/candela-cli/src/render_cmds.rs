@@ -221,6 +221,10 @@ pub struct RenderArgs {
     /// below this fraction of it (e.g. 0.02).
     #[arg(long)]
     pub noise: Option<f32>,
+    /// Time budget in seconds: no sampling pass starts that would end after it
+    /// (--spp stays the most). (`--time` is the sky's clock time.)
+    #[arg(long)]
+    pub time_limit: Option<f64>,
     /// Also write the per-pixel standard error of luminance (cd/m^2) as a grey picture.
     #[arg(long)]
     pub error_map: Option<PathBuf>,
@@ -312,6 +316,7 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
             max_bounces: a.scene.bounces,
             ..Settings::default()
         },
+        time_limit: a.time_limit,
     };
     if !a.quiet {
         print_scene(&scene);

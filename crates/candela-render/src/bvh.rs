@@ -144,8 +144,9 @@ impl Bvh {
         at
     }
 
-    /// Visits leaves the ray may hit before `t_max`, nearest-first by the split axis;
-    /// `visit(prim, t_max)` returns the new `t_max` (shrunk on a hit) or `None` to stop.
+    /// Visits the primitives of leaves the ray may hit before `t_max`, nearer child
+    /// first; `visit(prim, t_max)` returns the new `t_max` (shrunk on a hit) or `None`
+    /// to stop.
     #[inline]
     pub fn traverse(
         &self,
@@ -153,43 +154,59 @@ impl Bvh {
         mut t_max: f32,
         mut visit: impl FnMut(u32, f32) -> Option<f32>,
     ) {
-        if self.nodes.is_empty() {
+        if self.nodes.is_empty() || self.nodes[0].bounds.hit(ray, t_max).is_none() {
             return;
         }
-        let mut stack = [0u32; 64];
+        let mut stack = [(0u32, 0f32); 64];
         let mut sp = 0usize;
         let mut node = 0usize;
-        let neg = [ray.d.x < 0.0, ray.d.y < 0.0, ray.d.z < 0.0];
         loop {
             let n = &self.nodes[node];
-            if n.bounds.hit(ray, t_max).is_some() {
-                if n.count > 0 {
-                    for k in 0..n.count as usize {
-                        let prim = self.order[n.index as usize + k];
-                        match visit(prim, t_max) {
-                            Some(t) => t_max = t,
-                            None => return,
+            if n.count > 0 {
+                for k in 0..n.count as usize {
+                    let prim = self.order[n.index as usize + k];
+                    match visit(prim, t_max) {
+                        Some(t) => t_max = t,
+                        None => return,
+                    }
+                }
+            } else {
+                let (a, b) = (node + 1, n.index as usize);
+                let ha = self.nodes[a].bounds.hit(ray, t_max);
+                let hb = self.nodes[b].bounds.hit(ray, t_max);
+                match (ha, hb) {
+                    (Some(ta), Some(tb)) => {
+                        let (near, far, tf) = if ta <= tb { (a, b, tb) } else { (b, a, ta) };
+                        if sp < stack.len() {
+                            stack[sp] = (far as u32, tf);
+                            sp += 1;
                         }
+                        node = near;
+                        continue;
                     }
-                } else {
-                    let (first, second) = if neg[n.axis as usize] {
-                        (n.index as usize, node + 1)
-                    } else {
-                        (node + 1, n.index as usize)
-                    };
-                    if sp < stack.len() {
-                        stack[sp] = second as u32;
-                        sp += 1;
+                    (Some(_), None) => {
+                        node = a;
+                        continue;
                     }
-                    node = first;
-                    continue;
+                    (None, Some(_)) => {
+                        node = b;
+                        continue;
+                    }
+                    (None, None) => {}
                 }
             }
-            if sp == 0 {
-                return;
+            // Pop the next subtree still nearer than the closest hit.
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                let (next, t_entry) = stack[sp];
+                if t_entry < t_max {
+                    node = next as usize;
+                    break;
+                }
             }
-            sp -= 1;
-            node = stack[sp] as usize;
         }
     }
 }

@@ -29,6 +29,9 @@ pub struct RenderOptions {
     pub noise: Option<f32>,
     pub seed: u32,
     pub settings: Settings,
+    /// Wall-clock budget in seconds: no pass is started that would end after it
+    /// (`spp` stays the most).
+    pub time_limit: Option<f64>,
 }
 
 /// Progress of a render.
@@ -118,6 +121,7 @@ pub fn render(
     let mut taken = 0u32;
     let mut pass = 0u32;
     let mut stopped = false;
+    let t0 = std::time::Instant::now();
     while taken < opts.spp {
         if stop.load(Ordering::Relaxed) {
             stopped = true;
@@ -125,12 +129,22 @@ pub fn render(
         }
         // Passes of 1, 1, 2, 4, 8, ... samples (at most 16), so that early pictures
         // come fast and later passes amortise the noise test.
-        let batch = if pass < 2 {
+        let mut batch = if pass < 2 {
             1
         } else {
             (1u32 << (pass - 1)).min(16)
         }
         .min(opts.spp - taken);
+        if let (Some(limit), true) = (opts.time_limit, taken > 0) {
+            let elapsed = t0.elapsed().as_secs_f64();
+            let per_sample = elapsed / taken as f64;
+            // Shrink the last pass to what fits; stop when not even one sample does.
+            let fits = ((limit - elapsed) / per_sample).floor();
+            if fits < 1.0 {
+                break;
+            }
+            batch = batch.min(fits as u32);
+        }
         let rows: Vec<RowSlices> = acc
             .sum
             .chunks_mut(w as usize)

@@ -43,21 +43,48 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
+/// Sobol' dimension 1 for each value of one byte of the index, per byte position:
+/// the generator matrix applied bytewise (dimension 1's direction numbers are
+/// v_k = v_{k-1} xor (v_{k-1} >> 1), v_0 = 2^31).
+const SOBOL1_BYTES: [[u32; 256]; 4] = {
+    let mut dirs = [0u32; 32];
+    let mut v = 1u32 << 31;
+    let mut k = 0;
+    while k < 32 {
+        dirs[k] = v;
+        v ^= v >> 1;
+        k += 1;
+    }
+    let mut t = [[0u32; 256]; 4];
+    let mut byte = 0;
+    while byte < 4 {
+        let mut b = 0;
+        while b < 256 {
+            let mut y = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if b & (1 << bit) != 0 {
+                    y ^= dirs[byte * 8 + bit];
+                }
+                bit += 1;
+            }
+            t[byte][b] = y;
+            b += 1;
+        }
+        byte += 1;
+    }
+    t
+};
+
 /// Sobol' dimensions 0 and 1 of point `i`, as 32-bit fixed point.
 #[inline]
 pub fn sobol2(i: u32) -> (u32, u32) {
-    let x = i.reverse_bits();
-    let mut y = 0u32;
-    let mut v = 1u32 << 31;
-    let mut a = i;
-    while a != 0 {
-        if a & 1 != 0 {
-            y ^= v;
-        }
-        a >>= 1;
-        v ^= v >> 1;
-    }
-    (x, y)
+    let t = &SOBOL1_BYTES;
+    let y = t[0][(i & 255) as usize]
+        ^ t[1][((i >> 8) & 255) as usize]
+        ^ t[2][((i >> 16) & 255) as usize]
+        ^ t[3][(i >> 24) as usize];
+    (i.reverse_bits(), y)
 }
 
 #[inline]
@@ -115,6 +142,23 @@ pub fn pixel_seed(x: u32, y: u32, seed: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn byte_tables_match_the_bitwise_generator() {
+        for i in [0u32, 1, 2, 3, 255, 256, 1000, 65_537, 0xdead_beef, u32::MAX] {
+            let mut y = 0u32;
+            let mut v = 1u32 << 31;
+            let mut a = i;
+            while a != 0 {
+                if a & 1 != 0 {
+                    y ^= v;
+                }
+                a >>= 1;
+                v ^= v >> 1;
+            }
+            assert_eq!(sobol2(i).1, y, "index {i}");
+        }
+    }
 
     #[test]
     fn sobol_pairs_are_stratified_in_elementary_intervals() {

@@ -216,29 +216,50 @@ impl Scene {
     }
 
     /// Transmittance from `p` (on a surface with normal `n`) along unit `d` over
-    /// `dist`: zero when blocked, the product of thin panes' `ts` otherwise.
+    /// `dist`: zero when blocked, the product of thin panes' transmittances otherwise.
+    /// Any opaque hit ends the search (no nearest-hit ordering is needed).
     pub fn transmittance(&self, p: V3, n: V3, d: V3, dist: f32) -> V3 {
-        let mut o = offset_origin(p, n, d);
-        let mut left = dist * (1.0 - 1e-4) - (o - p).dot(d);
+        let o = offset_origin(p, n, d);
+        let t_max = dist * (1.0 - 1e-4) - (o - p).dot(d);
+        if t_max <= 0.0 {
+            return V3::ONE;
+        }
+        let ray = Ray::new(o, d);
+        let sheared = Sheared::new(&ray);
+        let n_tri = self.triangles.len() as u32;
         let mut through = V3::ONE;
-        for _ in 0..MAX_PANES {
-            let ray = Ray::new(o, d);
-            let Some(h) = self.intersect(&ray, left) else {
-                return through;
+        let mut panes = 0;
+        self.bvh.traverse(&ray, t_max, |id, tm| {
+            let (material, normal) = if id < n_tri {
+                let tri = &self.triangles[id as usize];
+                if hit_triangle(&ray, &sheared, tri, 0.0, tm).is_none() {
+                    return Some(tm);
+                }
+                (tri.material, tri.cross().normalized())
+            } else {
+                let s = &self.spheres[(id - n_tri) as usize];
+                match hit_sphere(&ray, s, 0.0, tm) {
+                    None => return Some(tm),
+                    Some(t) => (s.material, (ray.at(t) - s.centre).normalized()),
+                }
             };
-            match self.materials[h.material as usize].pass_through(d.dot(h.ng).abs()) {
-                Some(ts) => {
+            match self.materials[material as usize].pass_through(d.dot(normal).abs()) {
+                Some(ts) if panes < MAX_PANES => {
+                    panes += 1;
                     through = through.times(ts);
                     if through.is_black() {
-                        return V3::ZERO;
+                        None
+                    } else {
+                        Some(tm)
                     }
-                    o = offset_origin(h.p, h.ng, d);
-                    left -= h.t + (o - h.p).dot(d);
                 }
-                None => return V3::ZERO,
+                _ => {
+                    through = V3::ZERO;
+                    None
+                }
             }
-        }
-        V3::ZERO
+        });
+        through
     }
 
     /// Emitted radiance leaving a hit back along `-d` (the ray direction `d`).
