@@ -70,14 +70,23 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
         "demo: daylit office (embedded MGF, troffer IES), clear sky with sun on {} at {} (lat {} N, lon {} E, UTC{:+})",
         SKY.0, SKY.1, SKY.2, SKY.3, SKY.4
     );
-    let scene = load_scene(&a, Some(OFFICE), vec![("troffer.ies".into(), TROFFER.into())])?;
+    let scene = load_scene(
+        &a,
+        Some(OFFICE),
+        vec![("troffer.ies".into(), TROFFER.into())],
+    )?;
     print_scene(&scene);
     let view = crate::render_cmds::parse_view(
-        &VIEW.split_whitespace().skip(1).collect::<Vec<_>>().join(" "),
+        &VIEW
+            .split_whitespace()
+            .skip(1)
+            .collect::<Vec<_>>()
+            .join(" "),
         None,
     )?;
     let proj = view.projection()?;
-    let (w, h) = candela_render::render::fit_resolution(proj.v_size / proj.h_size, s.width, s.height);
+    let (w, h) =
+        candela_render::render::fit_resolution(proj.v_size / proj.h_size, s.width, s.height);
     let opts = RenderOptions {
         width: w,
         height: h,
@@ -87,6 +96,7 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
         seed: 0,
         settings: Settings::default(),
         time_limit: Some(s.time_limit),
+        denoise: true,
     };
     eprintln!(
         "rendering {w} x {h}, up to {} samples/pixel within {} s (Ctrl-C writes what is done)",
@@ -98,8 +108,15 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
         "candela demo: office.mgf --sky clear --date {} --time {} --lat {} --lon {} --tz {}",
         SKY.0, SKY.1, SKY.2, SKY.3, SKY.4
     ));
-    let spp = r.rendered.samples.iter().map(|&k| k as f64).sum::<f64>() / r.rendered.samples.len() as f64;
+    let spp =
+        r.rendered.samples.iter().map(|&k| k as f64).sum::<f64>() / r.rendered.samples.len() as f64;
     let hdr = out.join("demo.hdr");
+    if let Some(raw) = &r.rendered.raw {
+        let mut raw = raw.clone();
+        raw.header = img.header.clone();
+        let path = out.join("demo_raw.hdr");
+        io::write(&path, &raw, &WriteSpec::for_path(&path, None, None)?)?;
+    }
     io::write(&hdr, &img, &WriteSpec::for_path(&hdr, None, None)?)?;
     let lum = img.luminance_values()?;
     let k = img.cd_per_unit();
@@ -138,7 +155,10 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
         return Err(e);
     }
     io::commit_temp(&temp, &fpath)?;
-    eprintln!("wrote {} (luminance, log scale over 3 decades)", fpath.display());
+    eprintln!(
+        "wrote {} (luminance, log scale over 3 decades)",
+        fpath.display()
+    );
 
     // Work-plane illuminance.
     let pts = workplane_points()?;
@@ -172,7 +192,10 @@ fn workplane_points() -> Result<Vec<(V3, V3)>> {
             .collect::<Result<_, _>>()
             .with_context(|| format!("workplane.pts:{}", n + 1))?;
         anyhow::ensure!(v.len() == 6, "workplane.pts:{}: expected 6 numbers", n + 1);
-        pts.push((V3::from_f64([v[0], v[1], v[2]]), V3::from_f64([v[3], v[4], v[5]]).normalized()));
+        pts.push((
+            V3::from_f64([v[0], v[1], v[2]]),
+            V3::from_f64([v[3], v[4], v[5]]).normalized(),
+        ));
     }
     Ok(pts)
 }

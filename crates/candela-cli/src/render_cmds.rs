@@ -225,6 +225,10 @@ pub struct RenderArgs {
     /// (--spp stays the most). (`--time` is the sky's clock time.)
     #[arg(long)]
     pub time_limit: Option<f64>,
+    /// Filter the Monte Carlo noise (edge-avoiding à-trous wavelets guided by albedo,
+    /// normal and depth); the unfiltered picture goes to OUT with `_raw` added.
+    #[arg(long)]
+    pub denoise: bool,
     /// Also write the per-pixel standard error of luminance (cd/m^2) as a grey picture.
     #[arg(long)]
     pub error_map: Option<PathBuf>,
@@ -317,6 +321,7 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
             ..Settings::default()
         },
         time_limit: a.time_limit,
+        denoise: a.denoise,
     };
     if !a.quiet {
         print_scene(&scene);
@@ -325,6 +330,12 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
     let s = render_with_progress(&scene, &opts, a.quiet)?;
     let mut img = s.rendered.image.clone();
     img.header.push(provenance("render", &a.scene, &opts));
+    if let Some(raw) = &s.rendered.raw {
+        let mut raw = raw.clone();
+        raw.header = img.header.clone();
+        let path = raw_path(&a.output);
+        candela_image::io::write(&path, &raw, &spec)?;
+    }
     candela_image::io::write(&a.output, &img, &spec)?;
     if let Some(path) = &a.error_map {
         write_error_map(path, &s.rendered, w, h)?;
@@ -333,6 +344,19 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
         report(&s, &img, &a.output);
     }
     Ok(())
+}
+
+/// `dir/name_raw.ext` for `dir/name.ext`.
+pub fn raw_path(p: &Path) -> PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match p.extension() {
+        Some(e) => format!("{stem}_raw.{}", e.to_string_lossy()),
+        None => format!("{stem}_raw"),
+    };
+    p.with_file_name(name)
 }
 
 /// Prints what the scene holds.

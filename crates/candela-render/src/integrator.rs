@@ -48,8 +48,24 @@ struct Vertex<'a> {
     material: &'a Material,
 }
 
+/// What the camera ray first sees, for the denoiser's guides.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Features {
+    /// Total reflectance and transmittance of the first surface (zero for emitters
+    /// and the sky, which the denoiser leaves alone).
+    pub albedo: V3,
+    /// Its shading normal, towards the camera.
+    pub normal: V3,
+    /// Distance along the camera ray (through thin panes); infinite for the sky.
+    pub depth: f32,
+}
+
 /// The state of a path between vertices.
 struct PathState {
+    /// Features of the first surface, once seen (only collected for camera rays).
+    first: Option<Features>,
+    want_features: bool,
+    travelled: f32,
     l: V3,
     beta: V3,
     bounces: u32,
@@ -61,7 +77,21 @@ struct PathState {
 
 /// Radiance arriving along a camera ray (rendering-space RGB, Radiance units).
 pub fn radiance(scene: &Scene, ray: Ray, sampler: &mut Sampler, s: &Settings) -> V3 {
+    radiance_and_features(scene, ray, sampler, s, false).0
+}
+
+/// Radiance along a camera ray and, when asked, what the ray first sees.
+pub fn radiance_and_features(
+    scene: &Scene,
+    ray: Ray,
+    sampler: &mut Sampler,
+    s: &Settings,
+    features: bool,
+) -> (V3, Features) {
     let mut st = PathState {
+        first: None,
+        want_features: features,
+        travelled: 0.0,
         l: V3::ZERO,
         beta: V3::ONE,
         bounces: 0,
@@ -71,7 +101,7 @@ pub fn radiance(scene: &Scene, ray: Ray, sampler: &mut Sampler, s: &Settings) ->
         prev_delta: true,
     };
     continue_path(scene, ray, &mut st, sampler, s);
-    st.l
+    (st.l, st.first.unwrap_or_default())
 }
 
 /// Irradiance (W/m^2, rendering-space RGB) at `p` on a surface facing unit `n`, as
@@ -90,6 +120,9 @@ pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settin
         V3::ZERO,
     );
     let mut st = PathState {
+        first: None,
+        want_features: false,
+        travelled: 0.0,
         l: V3::ZERO,
         beta: V3::ONE,
         bounces: 0,
@@ -121,6 +154,13 @@ fn continue_path(
 ) {
     loop {
         let Some(h) = scene.intersect(&ray, f32::INFINITY) else {
+            if st.want_features && st.first.is_none() {
+                st.first = Some(Features {
+                    albedo: V3::ZERO,
+                    normal: -ray.d,
+                    depth: f32::INFINITY,
+                });
+            }
             let (sky, sky_pdf, sun, sun_pdf) = scene.environment(st.prev_p, ray.d);
             let le = sky + sun;
             if !le.is_black() {
@@ -149,6 +189,20 @@ fn continue_path(
         } else {
             (-h.ng, -h.ns)
         };
+        if st.want_features && st.first.is_none() {
+            st.travelled += h.t;
+            if !m.is_pane() {
+                st.first = Some(Features {
+                    albedo: if le.is_black() {
+                        m.rd + m.td + m.rs + m.ts
+                    } else {
+                        V3::ZERO
+                    },
+                    normal: ns,
+                    depth: st.travelled,
+                });
+            }
+        }
         let v = Vertex {
             p: h.p,
             ng,
@@ -212,6 +266,14 @@ fn scatter(
             return None;
         }
     } else {
+        if st.want_features && st.first.is_none() {
+            // Reflected off a pane first: the pane is what the pixel shows.
+            st.first = Some(Features {
+                albedo: V3::ZERO,
+                normal: v.ns,
+                depth: st.travelled,
+            });
+        }
         st.prev_p = v.p;
         st.prev_pdf = b.pdf;
         st.prev_delta = b.delta;

@@ -5,6 +5,7 @@
 
 pub mod bvh;
 pub mod colour;
+pub mod denoise;
 pub mod error;
 pub mod geometry;
 pub mod integrator;

@@ -127,11 +127,21 @@ impl Material {
             return None;
         };
         if ior <= 1.0 {
-            return Some((self.ts, if self.rs_alpha <= 0.0 { self.rs } else { V3::ZERO }));
+            return Some((
+                self.ts,
+                if self.rs_alpha <= 0.0 {
+                    self.rs
+                } else {
+                    V3::ZERO
+                },
+            ));
         }
         let tn = self.ts + self.rs;
         let c = cos.clamp(1e-4, 1.0);
-        let cos_t = (1.0 - (1.0 - c * c) / (ior * ior)).max(0.0).sqrt().max(1e-4);
+        let cos_t = (1.0 - (1.0 - c * c) / (ior * ior))
+            .max(0.0)
+            .sqrt()
+            .max(1e-4);
         let sq = |x: f32| x * x;
         let r_perp = sq((c - ior * cos_t) / (c + ior * cos_t));
         let r_par = sq((1.0 / c - ior / cos_t) / (1.0 / c + ior / cos_t));
@@ -139,7 +149,10 @@ impl Material {
             let d = t.max(0.0).powf(1.0 / cos_t);
             let tr = |r: f32| sq(1.0 - r) * d / (1.0 - sq(r * d));
             let rf = |r: f32| r * (1.0 + (1.0 - 2.0 * r) * d * d) / (1.0 - sq(r * d));
-            (0.5 * (tr(r_perp) + tr(r_par)), 0.5 * (rf(r_perp) + rf(r_par)))
+            (
+                0.5 * (tr(r_perp) + tr(r_par)),
+                0.5 * (rf(r_perp) + rf(r_par)),
+            )
         };
         let (x, y, z) = (chan(tn.x), chan(tn.y), chan(tn.z));
         Some((v3(x.0, y.0, z.0), v3(x.1, y.1, z.1)))
@@ -482,7 +495,17 @@ mod tests {
     fn glass_pane_follows_radiance_glass() {
         // Transmissivity d = 0.92, n = 1.52: at normal incidence R = ((n-1)/(n+1))^2 =
         // 0.0426 and T = (1-R)^2 d / (1 - R^2 d^2) = 0.8446; far less at grazing.
-        let m = Material::new("g", V3::ZERO, V3::ZERO, grey(0.08), 0.0, grey(0.84), 0.0, Interface::ThinPane { ior: 1.52 }, V3::ZERO);
+        let m = Material::new(
+            "g",
+            V3::ZERO,
+            V3::ZERO,
+            grey(0.08),
+            0.0,
+            grey(0.84),
+            0.0,
+            Interface::ThinPane { ior: 1.52 },
+            V3::ZERO,
+        );
         let (t0, r0) = m.pane(1.0).unwrap();
         assert!((t0.x - 0.8446).abs() < 0.001, "{t0:?}");
         assert!((r0.x - 0.0757).abs() < 0.001, "{r0:?}");

@@ -66,6 +66,16 @@ impl V3 {
             self
         }
     }
+    /// Component-wise maximum with a scalar.
+    #[inline]
+    pub fn new_max(a: V3, m: f32) -> V3 {
+        v3(a.x.max(m), a.y.max(m), a.z.max(m))
+    }
+    /// Component-wise quotient.
+    #[inline]
+    pub fn from_div(a: V3, b: V3) -> V3 {
+        v3(a.x / b.x, a.y / b.y, a.z / b.z)
+    }
     /// Component-wise product.
     #[inline]
     pub fn times(self, b: V3) -> V3 {

@@ -3,8 +3,9 @@
 //! optional adaptive sampling to a noise target, a per-pixel variance estimate, and a
 //! progress callback.
 
+use crate::denoise::{denoise, DenoiseOptions};
 use crate::error::{RenderError, Result};
-use crate::integrator::{radiance, Settings};
+use crate::integrator::{radiance_and_features, Features, Settings};
 use crate::math::{Ray, V3};
 use crate::sampler::{pixel_seed, Sampler};
 use crate::scene::Scene;
@@ -29,6 +30,9 @@ pub struct RenderOptions {
     pub noise: Option<f32>,
     pub seed: u32,
     pub settings: Settings,
+    /// Filter the noise with the edge-avoiding à-trous wavelet filter
+    /// ([`crate::denoise`]); the unfiltered picture is kept in [`Rendered::raw`].
+    pub denoise: bool,
     /// Wall-clock budget in seconds: no pass is started that would end after it
     /// (`spp` stays the most).
     pub time_limit: Option<f64>,
@@ -54,6 +58,8 @@ pub struct Rendered {
     pub variance: Vec<f32>,
     /// Samples per pixel taken.
     pub samples: Vec<u32>,
+    /// The unfiltered picture when the output was denoised.
+    pub raw: Option<Image>,
     /// Was it stopped before the end?
     pub stopped: bool,
     pub total_samples: u64,
@@ -78,6 +84,7 @@ type RowSlices<'a> = (
     &'a mut [f64],
     &'a mut [u32],
     &'a [bool],
+    &'a mut [Features],
 );
 
 struct Accum {
@@ -85,6 +92,7 @@ struct Accum {
     lum: Vec<f64>,
     lum2: Vec<f64>,
     n: Vec<u32>,
+    features: Vec<Features>,
 }
 
 /// Renders `scene`; `progress` is called after each pass, `stop` ends early.
@@ -114,6 +122,7 @@ pub fn render(
         lum: vec![0.0; n],
         lum2: vec![0.0; n],
         n: vec![0; n],
+        features: vec![Features::default(); n],
     };
     let mut active: Vec<bool> = vec![true; n];
     let total = opts.spp as u64 * n as u64;
@@ -152,11 +161,12 @@ pub fn render(
             .zip(acc.lum2.chunks_mut(w as usize))
             .zip(acc.n.chunks_mut(w as usize))
             .zip(active.chunks(w as usize))
+            .zip(acc.features.chunks_mut(w as usize))
             .enumerate()
-            .map(|(y, ((((s, l), l2), c), a))| (y, s, l, l2, c, a))
+            .map(|(y, (((((s, l), l2), c), a), f))| (y, s, l, l2, c, a, f))
             .collect();
         rows.into_par_iter()
-            .for_each(|(y, sum, lum, lum2, cnt, act)| {
+            .for_each(|(y, sum, lum, lum2, cnt, act, feat)| {
                 if stop.load(Ordering::Relaxed) {
                     return;
                 }
@@ -174,7 +184,19 @@ pub fn render(
                         let c = match proj.ray(px, py) {
                             Some((o, d)) => {
                                 let ray = Ray::new(V3::from_f64(o), V3::from_f64(d).normalized());
-                                let c = radiance(scene, ray, &mut smp, &opts.settings);
+                                let (c, f) = radiance_and_features(
+                                    scene,
+                                    ray,
+                                    &mut smp,
+                                    &opts.settings,
+                                    opts.denoise,
+                                );
+                                if opts.denoise {
+                                    let a = &mut feat[x];
+                                    a.albedo += f.albedo;
+                                    a.normal += f.normal;
+                                    a.depth += f.depth;
+                                }
                                 if c.is_finite() {
                                     c
                                 } else {
@@ -229,31 +251,60 @@ pub fn render(
     if stop.load(Ordering::Relaxed) {
         stopped = true;
     }
-    let mut img = Image::new(w, h, Channels::Rgb)?;
-    img.colorimetry = Colorimetry::srgb();
-    img.view = Some(opts.view.to_view_string());
+    let mut means = vec![V3::ZERO; n];
     let mut variance = vec![0f32; n];
-    {
-        let data = img.data_mut();
-        for i in 0..n {
-            let k = acc.n[i].max(1) as f64;
-            let c = [
-                (acc.sum[i][0] / k) as f32,
-                (acc.sum[i][1] / k) as f32,
-                (acc.sum[i][2] / k) as f32,
-            ];
-            let o = colour.to_output(c);
-            data[3 * i..3 * i + 3].copy_from_slice(&o);
-            let mean = acc.lum[i] / k;
-            variance[i] = if k > 1.0 {
-                ((acc.lum2[i] / k - mean * mean).max(0.0) / (k - 1.0)) as f32
-            } else {
-                0.0
-            };
-        }
+    for i in 0..n {
+        let k = acc.n[i].max(1) as f64;
+        means[i] = V3::from_f64(acc.sum[i].map(|v| v / k));
+        let mean = acc.lum[i] / k;
+        variance[i] = if k > 1.0 {
+            ((acc.lum2[i] / k - mean * mean).max(0.0) / (k - 1.0)) as f32
+        } else {
+            0.0
+        };
     }
+    let picture = |values: &[V3]| -> Result<Image> {
+        let mut img = Image::new(w, h, Channels::Rgb)?;
+        img.colorimetry = Colorimetry::srgb();
+        img.view = Some(opts.view.to_view_string());
+        for (px, c) in img.data_mut().chunks_exact_mut(3).zip(values) {
+            px.copy_from_slice(&colour.to_output([c.x, c.y, c.z]));
+        }
+        Ok(img)
+    };
+    let raw = picture(&means)?;
+    let (img, raw) = if opts.denoise {
+        let feats: Vec<Features> = acc
+            .features
+            .iter()
+            .zip(&acc.n)
+            .map(|(f, &k)| {
+                let k = k.max(1) as f32;
+                Features {
+                    albedo: f.albedo / k,
+                    normal: f.normal.normalized(),
+                    depth: f.depth / k,
+                }
+            })
+            .collect();
+        // The filter's luminance weights want the variance of the rendered value in
+        // rendering-space units; pixel variance is of output luminance, which is the
+        // same quantity up to the output matrix's luminance row (close to 1).
+        let filtered = denoise(
+            w as usize,
+            h as usize,
+            &means,
+            &variance,
+            &feats,
+            &DenoiseOptions::default(),
+        );
+        (picture(&filtered)?, Some(raw))
+    } else {
+        (raw, None)
+    };
     Ok(Rendered {
         image: img,
+        raw,
         variance,
         samples: acc.n,
         stopped,

@@ -122,9 +122,7 @@ impl Scene {
             .collect();
         self.point_table = PowerTable::new(&pp);
         self.portals = (0..self.triangles.len() as u32)
-            .filter(|&i| {
-                self.materials[self.triangles[i as usize].material as usize].is_pane()
-            })
+            .filter(|&i| self.materials[self.triangles[i as usize].material as usize].is_pane())
             .collect();
         let areas: Vec<f32> = self
             .portals
