@@ -82,8 +82,9 @@ const BINS: usize = 16;
 const MAX_LEAF: usize = 4;
 const PARALLEL_MIN: usize = 8192;
 
+/// The build tree: leaves are ranges of the partitioned item array.
 enum Tree {
-    Leaf(Aabb, Vec<u32>),
+    Leaf(Aabb, u32, u32),
     Inner(Aabb, usize, Box<Tree>, Box<Tree>),
 }
 
@@ -108,10 +109,10 @@ impl Bvh {
                 id: i as u32,
             })
             .collect();
-        let tree = build_tree(&mut items);
+        let tree = build_tree(&mut items, 0);
         let mut bvh = Bvh {
             nodes: Vec::with_capacity(2 * bounds.len() / MAX_LEAF + 1),
-            order: Vec::with_capacity(bounds.len()),
+            order: items.iter().map(|i| i.id).collect(),
         };
         bvh.flatten(tree);
         bvh
@@ -120,14 +121,13 @@ impl Bvh {
     fn flatten(&mut self, t: Tree) -> usize {
         let at = self.nodes.len();
         match t {
-            Tree::Leaf(b, ids) => {
+            Tree::Leaf(b, start, count) => {
                 self.nodes.push(Node {
                     bounds: b,
-                    index: self.order.len() as u32,
-                    count: ids.len() as u16,
+                    index: start,
+                    count: count as u16,
                     axis: 0,
                 });
-                self.order.extend(ids);
             }
             Tree::Inner(b, axis, l, r) => {
                 self.nodes.push(Node {
@@ -221,15 +221,16 @@ fn bounds_of(items: &[Item]) -> (Aabb, Aabb) {
     (b, c)
 }
 
-fn leaf(b: Aabb, items: &[Item]) -> Tree {
-    Tree::Leaf(b, items.iter().map(|i| i.id).collect())
+fn leaf(b: Aabb, offset: usize, items: &[Item]) -> Tree {
+    Tree::Leaf(b, offset as u32, items.len() as u32)
 }
 
-fn build_tree(items: &mut [Item]) -> Tree {
+/// Builds over `items`, which start at `offset` in the whole array.
+fn build_tree(items: &mut [Item], offset: usize) -> Tree {
     let (b, cb) = bounds_of(items);
     let n = items.len();
     if n <= MAX_LEAF {
-        return leaf(b, items);
+        return leaf(b, offset, items);
     }
     let extent = cb.max - cb.min;
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
@@ -245,10 +246,10 @@ fn build_tree(items: &mut [Item]) -> Tree {
         // All centres coincide: split in the middle of the list (a leaf cannot hold
         // more than `u16::MAX` primitives, and big leaves are slow).
         if n <= 16 {
-            return leaf(b, items);
+            return leaf(b, offset, items);
         }
         let (l, r) = items.split_at_mut(n / 2);
-        return join(b, axis, l, r);
+        return join(b, axis, l, r, offset);
     }
     let scale = BINS as f32 / span;
     let bin_of = |c: V3| (((c.axis(axis) - lo) * scale) as usize).min(BINS - 1);
@@ -287,11 +288,11 @@ fn build_tree(items: &mut [Item]) -> Tree {
     let leaf_cost = b.half_area() * n as f32;
     // Traversal step costs about one primitive test.
     if n <= 16 && best.0 + b.half_area() >= leaf_cost {
-        return leaf(b, items);
+        return leaf(b, offset, items);
     }
     if !best.0.is_finite() {
         let (l, r) = items.split_at_mut(n / 2);
-        return join(b, axis, l, r);
+        return join(b, axis, l, r, offset);
     }
     let split = best.1;
     let mut i = 0;
@@ -305,14 +306,15 @@ fn build_tree(items: &mut [Item]) -> Tree {
         }
     }
     let (l, r) = items.split_at_mut(i);
-    join(b, axis, l, r)
+    join(b, axis, l, r, offset)
 }
 
-fn join(b: Aabb, axis: usize, l: &mut [Item], r: &mut [Item]) -> Tree {
+fn join(b: Aabb, axis: usize, l: &mut [Item], r: &mut [Item], offset: usize) -> Tree {
+    let right = offset + l.len();
     let (lt, rt) = if l.len() + r.len() >= PARALLEL_MIN {
-        rayon::join(|| build_tree(l), || build_tree(r))
+        rayon::join(|| build_tree(l, offset), || build_tree(r, right))
     } else {
-        (build_tree(l), build_tree(r))
+        (build_tree(l, offset), build_tree(r, right))
     };
     Tree::Inner(b, axis, Box::new(lt), Box::new(rt))
 }

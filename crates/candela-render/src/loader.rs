@@ -209,7 +209,9 @@ impl Collector {
                 dist: dist.clone(),
                 multiplier,
                 xf,
-                colour: st.color().clone(),
+                // White, as ies2rad makes it when the file names no lamp it knows (the
+                // MGF colour context does not apply to `ies`).
+                colour: MgfColor::default(),
             });
         }
         Ok(())
