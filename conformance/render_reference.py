@@ -91,7 +91,7 @@ SCENES = {
         "gensky": gensky_args(3, 21, 10.5, "clear"),
         "candela_sky": ["--sky", "clear", "--date", "2026-03-21", "--time", "10:30",
                         "--lat", "52", "--lon", "4.4", "--tz", "1"],
-        "points": "workplane.pts",
+        "points": "workplane.pts", "runs": 12, "trace_runs": 16,
     },
     "cornell": {"dir": SCENES_DIR, "mgf": "cornell.mgf", "extra": [], "vf": "cornell.vf",
                 "x": 64, "y": 64},
@@ -99,7 +99,7 @@ SCENES = {
                  "vf": "ies_spot.vf", "x": 64, "y": 64, "runs": 32},
     "skylit_room": {
         "dir": SCENES_DIR, "mgf": "skylit_room.mgf", "extra": [], "vf": "skylit_room.vf",
-        "x": 64, "y": 64,
+        "x": 64, "y": 64, "runs": 16,
         "gensky": gensky_args(6, 21, 12, "overcast"),
         "candela_sky": ["--sky", "overcast", "--date", "2026-06-21", "--time", "12:00",
                         "--lat", "52", "--lon", "4.4", "--tz", "1"],
@@ -219,16 +219,22 @@ def build(name, runs=None):
         rp = ["rpict", "-vf", s["vf"], "-x", str(s["x"]), "-y", str(s["y"]), *RPICT, oct_name]
         pics, secs = [], []
         for i in range(runs):
-            t = new_second()
-            (work / f"run{i}.hdr").write_bytes(sh(rp, work, env))
+            for attempt in range(6):
+                t = new_second()
+                (work / f"run{i}.hdr").write_bytes(sh(rp, work, env))
+                pic = read_picture(work / f"run{i}.hdr", env)
+                if not any(np.array_equal(pic, p) for p in pics):
+                    break
+                # same seed as an earlier run (the -u+ seed comes from the clock and process):
+                # wait a little and run again
+                time.sleep(1.0 + 0.37 * attempt)
+            else:
+                raise RuntimeError(f"{name}: rpict keeps repeating an earlier run")
             secs.append(time.time() - t)
-            pics.append(read_picture(work / f"run{i}.hdr", env))
+            pics.append(pic)
             print(f"{name}: rpict run {i + 1}/{runs} {secs[-1]:.1f} s", flush=True)
         cmds.append(" ".join(rp) + f" > runN.hdr  # {runs} runs, averaged")
         pics = np.array(pics)
-        for i in range(1, runs):
-            if np.array_equal(pics[i], pics[i - 1]):
-                raise RuntimeError(f"{name}: rpict runs {i} and {i + 1} are identical (same seed)")
         mean = pics.mean(axis=0)
         lums = WHITE_EFFICACY * pics @ RADIANCE_Y
         run_means = lums.mean(axis=(1, 2))
@@ -253,17 +259,22 @@ def build(name, runs=None):
             pts = (s["dir"] / s["points"]).read_text()
             rt = ["rtrace", *RTRACE, oct_name]
             vals, tsec = [], []
-            for i in range(runs):
+            truns = s.get("trace_runs", runs)
+            for i in range(truns):
                 t = new_second()
                 out = sh(rt, work, env, stdin=pts.encode()).decode().split()
                 tsec.append(time.time() - t)
                 rgb = np.array(out, float).reshape(-1, 3)
-                vals.append(WHITE_EFFICACY * rgb @ RADIANCE_Y)
-                print(f"{name}: rtrace run {i + 1}/{runs} {tsec[-1]:.1f} s", flush=True)
+                v = WHITE_EFFICACY * rgb @ RADIANCE_Y
+                if any(np.array_equal(v, u) for u in vals):
+                    raise RuntimeError(f"{name}: rtrace repeated an earlier run (same seed)")
+                vals.append(v)
+                print(f"{name}: rtrace run {i + 1}/{truns} {tsec[-1]:.1f} s", flush=True)
             vals = np.array(vals)
             lux = vals.mean(axis=0)
-            lsig = vals.std(axis=0, ddof=1) / np.sqrt(runs)
-            cmds.append(" ".join(rt) + f" < {s['points']}  # {runs} runs, averaged; "
+            lsig = vals.std(axis=0, ddof=1) / np.sqrt(truns)
+            info["trace_runs"] = truns
+            cmds.append(" ".join(rt) + f" < {s['points']}  # {truns} runs, averaged; "
                         "lux = 179 (0.265 r + 0.670 g + 0.065 b)")
             info["rtrace_seconds_per_run"] = [round(v, 1) for v in tsec]
             info["lux_rel_sigma_max"] = float((lsig / lux).max())
@@ -307,18 +318,73 @@ def check(name):
     return ok
 
 
+def selftest(name, runs=2):
+    """Renders `runs` more independent rpict pictures and judges them with test_render's
+    comparison as if they were ours: an honest, equally noisy renderer should pass."""
+    sys.path.insert(0, str(HERE))
+    import test_render as tr
+    env = radiance_env()
+    s = SCENES[name]
+    info = json.loads((REF_DIR / f"{name}.json").read_text())
+    ref_lum = tr.picture_luminance(REF_DIR / f"{name}.hdr")
+    with tempfile.TemporaryDirectory(prefix=f"self_{name}_") as tmp:
+        work = Path(tmp)
+        oct_name, _ = build_octree(name, work, env)
+        shutil.copy(s["dir"] / s["vf"], work / s["vf"])
+        rp = ["rpict", "-vf", s["vf"], "-x", str(s["x"]), "-y", str(s["y"]), *RPICT, oct_name]
+        lums = []
+        for i in range(runs):
+            new_second()
+            (work / f"s{i}.hdr").write_bytes(sh(rp, work, env))
+            lums.append(tr.picture_luminance(work / f"s{i}.hdr"))
+    half = len(lums) // 2
+    a, b = np.mean(lums[:half], axis=0), np.mean(lums[half:], axis=0)
+    r = tr.compare(ref_lum, np.array(info["block_rel_sigma"]), info["mean_luminance_rel_sigma"], a, b)
+    print(f"{name}: {runs} fresh rpict runs as 'ours': {'pass' if r['ok'] else 'FAIL'}; {tr.describe(r)}")
+    return r["ok"]
+
+
+def table():
+    """Markdown table of the stored references (for docs/render_conformance.md)."""
+    print("| scene | size | runs | rpict s/run | total s | mean cd/m² | σ(mean) | lit blocks | "
+          "block σ median / p90 / max | blocks with 5 % + 3σ ≤ 15 % | lux points, σ median / max |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for n in SCENES:
+        i = json.loads((REF_DIR / f"{n}.json").read_text())
+        sig, b = np.array(i["block_rel_sigma"]), np.array(i["block_luminance"])
+        lit = b >= 0.01 * b.mean()
+        ok = (0.05 + 3 * sig[lit] <= 0.15).sum()
+        lux = "—"
+        if (REF_DIR / f"{n}.lux.txt").exists():
+            L = np.loadtxt(REF_DIR / f"{n}.lux.txt")
+            r = L[:, 7] / L[:, 6]
+            lux = (f"{len(L)} × {i.get('trace_runs', i['runs'])} runs ({np.mean(i['rtrace_seconds_per_run']):.0f} s/run), "
+                   f"{100 * np.median(r):.2f} % / {100 * r.max():.2f} %")
+        print(f"| {n} | {i['x']}×{i['y']} | {i['runs']} | {np.mean(i['rpict_seconds_per_run']):.1f} | "
+              f"{i['seconds']:.0f} | {i['mean_luminance']:.4g} | {100 * i['mean_luminance_rel_sigma']:.2f} % | "
+              f"{lit.sum()}/{lit.size} | {100 * np.median(sig[lit]):.2f} / "
+              f"{100 * np.percentile(sig[lit], 90):.2f} / {100 * sig[lit].max():.2f} % | {ok}/{lit.sum()} | {lux} |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("names", nargs="*", help=f"scenes ({', '.join(SCENES)}); all by default")
     ap.add_argument("--check", action="store_true", help="one cheap run compared with the stored reference")
+    ap.add_argument("--table", action="store_true", help="print the noise table of the stored references")
+    ap.add_argument("--selftest", action="store_true",
+                    help="fresh rpict runs judged by test_render's comparison as if they were ours")
     ap.add_argument("--runs", type=int, help=f"runs per scene (default: the scene's, else {RUNS})")
     a = ap.parse_args()
     names = a.names or (["cornell"] if a.check else list(SCENES))
     for n in names:
         if n not in SCENES:
             sys.exit(f"unknown scene {n}; known: {', '.join(SCENES)}")
+    if a.table:
+        return table()
     if a.check:
         sys.exit(0 if all(check(n) for n in names) else 1)
+    if a.selftest:
+        sys.exit(0 if all([selftest(n, a.runs or 2) for n in names]) else 1)
     for n in names:
         build(n, a.runs)
 
