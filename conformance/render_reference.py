@@ -41,9 +41,11 @@ BLOCK = 8
 RUNS = 4
 # Radiance settings: no ambient cache (-aa 0), so the ambient calculation is plain Monte Carlo
 # (unbiased up to the weight cut-off); no direct/specular thresholds (-dt 0 -st 0) so nothing
-# is skipped; jittered area-source sampling (-dj .7 -ds .05); one sample per pixel (-ps 1).
+# is skipped; jittered area-source sampling (-dj .7 -ds .05); one sample per pixel (-ps 1)
+# anywhere in the pixel (-pj 1: the whole pixel, the box filter a path tracer uses; -pj .7
+# samples only the middle 70 % and shifts high-contrast edge blocks by several percent).
 RPICT = ["-u+", "-aa", "0", "-ab", "8", "-ad", "256", "-as", "0", "-lw", "1e-4", "-lr", "-10",
-         "-ps", "1", "-pj", "0.7", "-dj", "0.7", "-ds", "0.05", "-dt", "0", "-dc", "1",
+         "-ps", "1", "-pj", "1", "-dj", "0.7", "-ds", "0.05", "-dt", "0", "-dc", "1",
          "-st", "0", "-pa", "0"]
 RTRACE = ["-u+", "-h", "-I", "-aa", "0", "-ab", "8", "-ad", "2048", "-as", "0", "-lw", "1e-5",
           "-lr", "-10", "-dj", "0.7", "-ds", "0.05", "-dt", "0", "-dc", "1", "-st", "0"]

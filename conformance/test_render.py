@@ -37,11 +37,16 @@ import render_reference as rr
 
 REF = rr.REF_DIR
 SCENES = list(rr.SCENES)
-# Samples per pixel for our side, split over two seeds (noise estimate). Chosen for < ~20 s per
-# scene on 2 cores at 2-5 M samples/s: 64x64 x 4096 = 17 M, office 96x72 x 4096 = 28 M.
-SPP = {"office": 4096, "cornell": 4096, "ies_spot": 4096, "skylit_room": 4096,
-       "glossy_metal": 4096}
-TRACE_SPP = 16384
+# Samples per pixel for our side, split over two seeds (noise estimate). Measured on the 2
+# shared cores here: about 0.1-0.2 M samples/s, so 64x64 x 1024 = 4.2 M takes 20-40 s.
+SPP = {"office": 512, "cornell": 1024, "ies_spot": 1024, "skylit_room": 1024,
+       "glossy_metal": 1024}
+TRACE_SPP = 8192
+# Radiance multiplies reflectances in its own RGB (primaries within 0.01 of sRGB's, equal-energy
+# white); candela's default prefilters into Sharp RGB (seed App. C), which differs from it by up
+# to 7 % in luminance where light has bounced several times off one saturated colour (the red
+# corner of `cornell`). Like is compared with like: render in sRGB when the renderer offers it.
+LIKE_RADIANCE = ["--space", "srgb"]
 BOUNCES = 10          # Radiance side: -ab 8 and -lr -10 (ten reflections, Russian roulette)
 
 TOL_MEAN = 0.02
@@ -71,7 +76,7 @@ def luminance_weights(primaries) -> np.ndarray:
 
 
 def picture_primaries(path: Path):
-    for line in path.read_bytes().split(b"\n\n", 1)[0].decode("latin-1").splitlines():
+    for line in Path(path).read_bytes().split(b"\n\n", 1)[0].decode("latin-1").splitlines():
         if line.startswith("PRIMARIES="):
             return tuple(float(v) for v in line.split("=", 1)[1].split())
     return RADIANCE_PRIMARIES
@@ -185,7 +190,12 @@ def renderer(candela_bin):
     if proc.returncode != 0:
         pytest.skip(f"`candela render --help` failed (exit {proc.returncode}): the renderer is not "
                     f"in this build ({(proc.stderr or proc.stdout).strip().splitlines()[:1]})")
+    global EXTRA
+    EXTRA = LIKE_RADIANCE if "--space" in proc.stdout else []
     return candela_bin
+
+
+EXTRA: list[str] = []
 
 
 def spp_for(name):
@@ -203,7 +213,8 @@ def test_render_matches_radiance(name, renderer, tmp_path):
         out = tmp_path / f"{name}_{seed}.hdr"
         cmd = [str(renderer), "render", str(s["dir"] / s["mgf"]), "-o", str(out),
                "-x", str(s["x"]), "-y", str(s["y"]), "--spp", str(half), "--seed", str(seed),
-               "--bounces", str(BOUNCES), "-vf", str(s["dir"] / s["vf"]), *s.get("candela_sky", [])]
+               "--bounces", str(BOUNCES), "-vf", str(s["dir"] / s["vf"]), *s.get("candela_sky", []),
+               *EXTRA]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
         assert "panicked" not in proc.stderr
@@ -225,7 +236,7 @@ def test_workplane_illuminance(renderer):
     n = len(ref)
     # every point twice: if our sampling differs per line, the two answers give our noise
     cmd = [str(renderer), "trace", str(s["dir"] / s["mgf"]), "-I", "--lux", "--spp",
-           str(TRACE_SPP), *s["candela_sky"]]
+           str(TRACE_SPP), "--bounces", str(BOUNCES), *s["candela_sky"], *EXTRA]
     t0 = time.time()
     proc = subprocess.run(cmd, input=pts + pts, capture_output=True, text=True)
     secs = time.time() - t0
