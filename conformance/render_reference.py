@@ -42,8 +42,8 @@ RUNS = 4
 # Radiance settings: no ambient cache (-aa 0), so the ambient calculation is plain Monte Carlo
 # (unbiased up to the weight cut-off); no direct/specular thresholds (-dt 0 -st 0) so nothing
 # is skipped; jittered area-source sampling (-dj .7 -ds .05); one sample per pixel (-ps 1)
-# anywhere in the pixel (-pj 1: the whole pixel, the box filter a path tracer uses; -pj .7
-# samples only the middle 70 % and shifts high-contrast edge blocks by several percent).
+# anywhere in the pixel (-pj 1: the whole pixel, the box filter candela's renderer uses; -pj .7
+# would sample only the middle 70 % of each pixel).
 RPICT = ["-u+", "-aa", "0", "-ab", "8", "-ad", "256", "-as", "0", "-lw", "1e-4", "-lr", "-10",
          "-ps", "1", "-pj", "1", "-dj", "0.7", "-ds", "0.05", "-dt", "0", "-dc", "1",
          "-st", "0", "-pa", "0"]
@@ -93,7 +93,7 @@ SCENES = {
         "gensky": gensky_args(3, 21, 10.5, "clear"),
         "candela_sky": ["--sky", "clear", "--date", "2026-03-21", "--time", "10:30",
                         "--lat", "52", "--lon", "4.4", "--tz", "1"],
-        "points": "workplane.pts", "runs": 12, "trace_runs": 16,
+        "points": "workplane.pts", "runs": 8, "trace_runs": 10,
     },
     "cornell": {"dir": SCENES_DIR, "mgf": "cornell.mgf", "extra": [], "vf": "cornell.vf",
                 "x": 64, "y": 64},
