@@ -7,7 +7,7 @@ with our renderer on the same MGF file, view and sky:
 * mean luminance of the picture within 2 % (+ 3x the combined noise of the two means, which is
   a few tenths of a percent),
 * every 8x8 block within 5 % + 3x the combined block noise (reference: spread of its runs,
-  stored; ours: the two halves of our samples rendered with different seeds). Blocks whose
+  stored; ours: the spread of 4 renders with seeds 1-4, each a quarter of the samples). Blocks whose
   widened tolerance passes 15 % are not compared, and counted; at least 80 % of the lit
   blocks and at least 16 blocks must be compared, so the test cannot pass by comparing nothing.
   Near-black blocks (under 1 % of the picture mean: sky-less background) are compared in
@@ -38,10 +38,12 @@ import render_reference as rr
 REF = rr.REF_DIR
 SCENES = list(rr.SCENES)
 # Samples per pixel for our side, split over two seeds (noise estimate). Measured on the 2
-# shared cores here: about 0.1-0.2 M samples/s, so 64x64 x 1024 = 4.2 M takes 20-40 s.
-SPP = {"office": 512, "cornell": 1024, "ies_spot": 1024, "skylit_room": 1024,
+# shared cores here: about 0.1-0.2 M samples/s, so 64x64 x 1024 = 4.2 M takes 7-60 s (the
+# office, 96x72 x 2048 = 14 M, about 50-120 s); trace: 63 points x 2 x 65536 in about 30 s.
+SPP = {"office": 2048, "cornell": 1024, "ies_spot": 1024, "skylit_room": 1024,
        "glossy_metal": 1024}
-TRACE_SPP = 8192
+TRACE_SPP = 65536
+PARTS = 4            # our picture = mean of 4 renders with seeds 1..4; their spread = our noise
 # Radiance multiplies reflectances in its own RGB (primaries within 0.01 of sRGB's, equal-energy
 # white); candela's default prefilters into Sharp RGB (seed App. C), which differs from it by up
 # to 7 % in luminance where light has bounced several times off one saturated colour (the red
@@ -96,22 +98,27 @@ def reference(name):
     return info, lum
 
 
-def compare(ref_lum, ref_block_sigma, ref_mean_sigma, ours_a, ours_b=None):
+def compare(ref_lum, ref_block_sigma, ref_mean_sigma, parts):
     """Compares luminance pictures; returns a dict with 'ok' and the numbers.
 
-    ours_b, when given, is an independent second estimate: the comparison uses (a+b)/2 and
-    |a-b|/2 as the standard error of that mean; without it our noise is taken as zero."""
-    if ours_b is None:
-        ours_b = ours_a
-    ours = (ours_a + ours_b) / 2
+    parts: our independent estimates (different seeds); the comparison uses their mean and
+    the standard error of that mean (their spread / sqrt(n)); with one part our noise is
+    taken as zero."""
+    parts = np.array(parts)
+    n = len(parts)
+    ours = parts.mean(axis=0)
     assert ours.shape == ref_lum.shape, f"picture size {ours.shape} != reference {ref_lum.shape}"
     rm, om = ref_lum.mean(), ours.mean()
-    om_sig = abs(ours_a.mean() - ours_b.mean()) / 2 / max(om, 1e-30)
+
+    def sem(x):
+        return x.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(x.shape[1:])
+
+    om_sig = float(sem(parts.mean(axis=(1, 2)))) / max(om, 1e-30)
     mean_tol = TOL_MEAN + K_SIGMA * np.hypot(ref_mean_sigma, om_sig)
     mean_dev = om / rm - 1
     br = rr.block_means(ref_lum)
     bo = rr.block_means(ours)
-    bo_sig = np.abs(rr.block_means(ours_a) - rr.block_means(ours_b)) / 2 / np.maximum(bo, 1e-30)
+    bo_sig = sem(np.array([rr.block_means(p) for p in parts])) / np.maximum(bo, 1e-30)
     dark = br < DARK * br.mean()
     tol = TOL_BLOCK + K_SIGMA * np.hypot(ref_block_sigma, bo_sig)
     dev = bo / np.maximum(br, 1e-30) - 1
@@ -170,9 +177,9 @@ def test_comparison_has_teeth(name):
     info, lum = reference(name)
     sig = np.array(info["block_rel_sigma"])
     msig = info["mean_luminance_rel_sigma"]
-    same = compare(lum, sig, msig, lum)
+    same = compare(lum, sig, msig, [lum])
     assert same["ok"], describe(same)
-    dim = compare(lum, sig, msig, lum * (1 - 0.05))
+    dim = compare(lum, sig, msig, [lum * (1 - 0.05)])
     assert not dim["ok"], "a 5 % dimmer picture passed: " + describe(dim)
     # dim the compared block with the smallest tolerance by 20 %
     tol = np.where(same["comparable"], same["tol"], np.inf)
@@ -180,7 +187,7 @@ def test_comparison_has_teeth(name):
     b = rr.BLOCK
     spot = lum.copy()
     spot[by * b:(by + 1) * b, bx * b:(bx + 1) * b] *= 0.8
-    r = compare(lum, sig, msig, spot)
+    r = compare(lum, sig, msig, [spot])
     assert not r["ok"] and r["failed"] >= 1, "a block dimmed by 20 % passed: " + describe(r)
 
 
@@ -206,13 +213,13 @@ def spp_for(name):
 def test_render_matches_radiance(name, renderer, tmp_path):
     info, ref_lum = reference(name)
     s = rr.SCENES[name]
-    half = spp_for(name) // 2
+    part = max(1, spp_for(name) // PARTS)
     pics = []
     t0 = time.time()
-    for seed in (1, 2):
+    for seed in range(1, PARTS + 1):
         out = tmp_path / f"{name}_{seed}.hdr"
         cmd = [str(renderer), "render", str(s["dir"] / s["mgf"]), "-o", str(out),
-               "-x", str(s["x"]), "-y", str(s["y"]), "--spp", str(half), "--seed", str(seed),
+               "-x", str(s["x"]), "-y", str(s["y"]), "--spp", str(part), "--seed", str(seed),
                "--bounces", str(BOUNCES), "-vf", str(s["dir"] / s["vf"]), *s.get("candela_sky", []),
                *EXTRA]
         proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -220,10 +227,10 @@ def test_render_matches_radiance(name, renderer, tmp_path):
         assert "panicked" not in proc.stderr
         pics.append(picture_luminance(out))
     secs = time.time() - t0
-    a, b = pics
-    assert a.shape == ref_lum.shape, f"candela wrote {a.shape[::-1]} pixels, reference {ref_lum.shape[::-1]}"
-    r = compare(ref_lum, np.array(info["block_rel_sigma"]), info["mean_luminance_rel_sigma"], a, b)
-    RESULTS[name] = f"{name:13} {2 * half:6d} spp {secs:6.1f} s  " + describe(r)
+    assert pics[0].shape == ref_lum.shape, \
+        f"candela wrote {pics[0].shape[::-1]} pixels, reference {ref_lum.shape[::-1]}"
+    r = compare(ref_lum, np.array(info["block_rel_sigma"]), info["mean_luminance_rel_sigma"], pics)
+    RESULTS[name] = f"{name:13} {PARTS * part:6d} spp {secs:6.1f} s  " + describe(r)
     assert r["ok"], describe(r)
 
 
