@@ -339,9 +339,7 @@ def selftest(name, runs=2):
             new_second()
             (work / f"s{i}.hdr").write_bytes(sh(rp, work, env))
             lums.append(tr.picture_luminance(work / f"s{i}.hdr"))
-    half = len(lums) // 2
-    a, b = np.mean(lums[:half], axis=0), np.mean(lums[half:], axis=0)
-    r = tr.compare(ref_lum, np.array(info["block_rel_sigma"]), info["mean_luminance_rel_sigma"], a, b)
+    r = tr.compare(ref_lum, np.array(info["block_rel_sigma"]), info["mean_luminance_rel_sigma"], lums)
     print(f"{name}: {runs} fresh rpict runs as 'ours': {'pass' if r['ok'] else 'FAIL'}; {tr.describe(r)}")
     return r["ok"]
 
