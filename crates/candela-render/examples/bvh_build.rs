@@ -24,7 +24,11 @@ fn main() {
     let t0 = Instant::now();
     let tris: Vec<Triangle> = (0..n as u32)
         .map(|i| {
-            let c = v3(unit(3 * i) * 100.0, unit(3 * i + 1) * 100.0, unit(3 * i + 2) * 100.0);
+            let c = v3(
+                unit(3 * i) * 100.0,
+                unit(3 * i + 1) * 100.0,
+                unit(3 * i + 2) * 100.0,
+            );
             let e = |k: u32| v3(unit(k) - 0.5, unit(k + 1) - 0.5, unit(k + 2) - 0.5) * 0.2;
             Triangle {
                 p: [c, c + e(7 * i), c + e(11 * i + 5)],

@@ -1,0 +1,224 @@
+//! End-to-end runs of `candela render` and `candela trace`: physical values on scenes with
+//! known answers, bad input, and determinism.
+
+mod common;
+use common::{candela, p, scratch};
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+/// A closed 1 m cube of grey (rd 0.5) walls with a 0.2 × 0.2 m ceiling emitter of
+/// `ed` lm/m², facing down.
+fn cube(ed: f64) -> String {
+    let mut s = String::from("m wall =\n\tc\n\trd 0.5\n");
+    let v = [
+        ("a", [0, 0, 0]),
+        ("b", [1, 0, 0]),
+        ("c", [1, 1, 0]),
+        ("d", [0, 1, 0]),
+        ("e", [0, 0, 1]),
+        ("f", [1, 0, 1]),
+        ("g", [1, 1, 1]),
+        ("h", [0, 1, 1]),
+    ];
+    for (n, q) in v {
+        s += &format!("v {n} =\n\tp {} {} {}\n", q[0], q[1], q[2]);
+    }
+    s += "f a b c d\nf e h g f\nf a e f b\nf b f g c\nf c g h d\nf d h e a\n";
+    s += &format!("m lamp =\n\tc\n\ted {ed}\n");
+    for (n, q) in [
+        ("l1", [0.4, 0.4]),
+        ("l2", [0.6, 0.4]),
+        ("l3", [0.6, 0.6]),
+        ("l4", [0.4, 0.6]),
+    ] {
+        s += &format!("v {n} =\n\tp {} {} 0.999\n", q[0], q[1]);
+    }
+    s += "f l1 l4 l3 l2\n";
+    s
+}
+
+fn trace(scene: &str, args: &[&str], input: &str) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_candela"))
+        .arg("trace")
+        .arg(scene)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    c.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    c.wait_with_output().unwrap()
+}
+
+#[test]
+fn emitter_seen_directly_has_its_luminance() {
+    // ed 1000 lm/m² diffuse: luminance 1000/π cd/m², whatever the bounces.
+    let d = scratch("direct");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let o = trace(p(&scene), &["--lux", "--spp", "16"], "0.5 0.5 0.5 0 0 1\n");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: f64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
+    assert!((v - 1000.0 / std::f64::consts::PI).abs() < 0.5, "{v}");
+}
+
+#[test]
+fn floor_illuminance_scales_with_the_emitter_and_converges() {
+    let d = scratch("lux");
+    let (a, b) = (d.join("a.mgf"), d.join("b.mgf"));
+    std::fs::write(&a, cube(1000.0)).unwrap();
+    std::fs::write(&b, cube(2000.0)).unwrap();
+    let pts = "0.5 0.5 0.001 0 0 1\n0.2 0.3 0.001 0 0 1\n";
+    let la = trace(p(&a), &["-I", "--lux", "--spp", "4096"], pts);
+    let lb = trace(p(&b), &["-I", "--lux", "--spp", "4096"], pts);
+    let parse = |o: &std::process::Output| -> Vec<f64> {
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| l.trim().parse().unwrap())
+            .collect()
+    };
+    let (va, vb) = (parse(&la), parse(&lb));
+    // Radiance (mgf2rad of this cube, rtrace -I -aa 0 -ab 10 -ad 8192 -lw 1e-6 -lr -12)
+    // gives 19.23 and 16.36 lx at the two points.
+    assert!((va[0] / 19.23 - 1.0).abs() < 0.02, "{va:?}");
+    assert!((va[1] / 16.36 - 1.0).abs() < 0.02, "{va:?}");
+    for k in 0..2 {
+        assert!((vb[k] / va[k] - 2.0).abs() < 0.05, "{va:?} {vb:?}");
+    }
+}
+
+#[test]
+fn render_writes_a_picture_with_its_view_and_same_seed_same_picture() {
+    let d = scratch("pic");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let args = |out: &str| {
+        vec![
+            "render".to_string(),
+            p(&scene).to_string(),
+            "-o".into(),
+            out.to_string(),
+            "-vp".into(),
+            "0.5".into(),
+            "0.05".into(),
+            "0.5".into(),
+            "-vd".into(),
+            "0".into(),
+            "1".into(),
+            "0".into(),
+            "-vh".into(),
+            "60".into(),
+            "-vv".into(),
+            "45".into(),
+            "-x".into(),
+            "40".into(),
+            "-y".into(),
+            "40".into(),
+            "--spp".into(),
+            "4".into(),
+            "-q".into(),
+        ]
+    };
+    let (o1, o2) = (d.join("1.hdr"), d.join("2.hdr"));
+    for o in [&o1, &o2] {
+        let a = args(p(o));
+        let r = candela(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    assert_eq!(std::fs::read(&o1).unwrap(), std::fs::read(&o2).unwrap());
+    let info = candela(&["info", p(&o1)]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    // -vh 60 -vv 45 with -x 40 -y 40: y shrinks to keep square pixels, as rpict does.
+    assert!(text.contains("40 x 29"), "{text}");
+    assert!(text.contains("-vp 0.5 0.05 0.5"), "{text}");
+}
+
+#[test]
+fn bad_scenes_give_clear_errors_and_no_file() {
+    let d = scratch("bad");
+    let nan = d.join("nan.mgf");
+    std::fs::write(
+        &nan,
+        "v a =\n\tp 0 0 nan\nv b =\n\tp 1 0 0\nv c =\n\tp 0 1 0\nf a b c\n",
+    )
+    .unwrap();
+    let out = d.join("o.hdr");
+    let r = candela(&[
+        "render",
+        p(&nan),
+        "-o",
+        p(&out),
+        "-x",
+        "8",
+        "-y",
+        "8",
+        "--spp",
+        "1",
+        "-q",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("nan.mgf:2"), "{e}");
+    assert!(!out.exists());
+
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let r = candela(&[
+        "render",
+        p(&scene),
+        "-o",
+        p(&out),
+        "-x",
+        "100000",
+        "-y",
+        "100000",
+        "-q",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("at most"));
+    assert!(!out.exists());
+
+    let r = candela(&["render", p(&scene), "-o", p(&out), "-vq", "1", "-q"]);
+    assert_ne!(r.status.code(), Some(0));
+}
+
+#[test]
+fn a_scene_without_lights_warns_and_renders_black() {
+    let d = scratch("dark");
+    let scene = d.join("dark.mgf");
+    std::fs::write(
+        &scene,
+        "m w =\n\trd 0.5\nv a =\n\tp -1 1 -1\nv b =\n\tp 1 1 -1\nv c =\n\tp 1 1 1\nv e =\n\tp 1 1 1\nf a b c\nf a c e\n",
+    )
+    .unwrap();
+    let out = d.join("o.hdr");
+    let r = candela(&[
+        "render",
+        p(&scene),
+        "-o",
+        p(&out),
+        "-x",
+        "8",
+        "-y",
+        "8",
+        "--spp",
+        "2",
+    ]);
+    assert!(r.status.success());
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("no light sources"), "{e}");
+    assert!(e.contains("degenerate"), "{e}");
+    let info = String::from_utf8_lossy(&candela(&["info", p(&out)]).stdout).to_string();
+    assert!(info.contains("max 0"), "{info}");
+}
+
+#[test]
+fn trace_rejects_malformed_lines_with_their_number() {
+    let d = scratch("trace-bad");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let o = trace(p(&scene), &[], "0 0 0 0 0 1\n0 0 zero 0 0 1\n");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("stdin:2"));
+}
