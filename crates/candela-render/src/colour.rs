@@ -15,6 +15,46 @@ pub struct ColourSetup {
     pub illuminant: String,
     to_output: [[f32; 3]; 3],
     y_row: [f32; 3],
+    /// Spectral band mode: the three channels are spectral values at these
+    /// wavelengths (nm; 0 for an unused channel) instead of RGB.
+    bands: Option<[f64; 3]>,
+}
+
+/// Spectral sampling of the band mode: 380 to 780 nm every 10 nm (the MGF grid).
+pub const BAND_WAVELENGTHS: std::ops::RangeInclusive<u32> = 38..=78;
+
+/// The wavelength triples a spectral render is split into (41 wavelengths, the last
+/// triple padded with 0).
+pub fn band_triples() -> Vec<[f64; 3]> {
+    let wl: Vec<f64> = BAND_WAVELENGTHS.map(|k| k as f64 * 10.0).collect();
+    wl.chunks(3)
+        .map(|c| [c[0], *c.get(1).unwrap_or(&0.0), *c.get(2).unwrap_or(&0.0)])
+        .collect()
+}
+
+/// CIE 1931 x̄ȳz̄ at a wavelength (zero for the padding wavelength 0).
+pub fn cmf_at(wavelength: f64) -> [f64; 3] {
+    if wavelength <= 0.0 {
+        return [0.0; 3];
+    }
+    let c = Observer::Cie1931TwoDegree.cmfs();
+    let g = c.grid();
+    let i = ((wavelength - g.start()) / g.step()).round();
+    if i < 0.0 || i as usize >= g.len() {
+        return [0.0; 3];
+    }
+    c.table()[i as usize]
+}
+
+/// Σ s(λ) ȳ(λ) over the band wavelengths: the luminance a spectrum renders with in
+/// band mode, per unit of its values.
+fn band_luminance(s: &Spectrum) -> f64 {
+    BAND_WAVELENGTHS
+        .map(|k| {
+            let l = k as f64 * 10.0;
+            s.value_at(l, candela_color::Extrapolation::Zero) * cmf_at(l)[1]
+        })
+        .sum()
 }
 
 impl ColourSetup {
@@ -103,7 +143,34 @@ impl ColourSetup {
             illuminant: label,
             to_output,
             y_row,
+            bands: None,
         })
+    }
+
+    /// The same setup switched to spectral band mode at `wavelengths`: reflectances and
+    /// emissions become their spectral values there (emissions per unit luminance in
+    /// the band sum), and the output matrix is left to the caller, which adds the
+    /// bands up with the colour-matching functions.
+    pub fn with_bands(mut self, wavelengths: [f64; 3]) -> ColourSetup {
+        self.bands = Some(wavelengths);
+        self.illuminant = format!(
+            "spectral bands at {} nm",
+            wavelengths
+                .iter()
+                .filter(|w| **w > 0.0)
+                .map(|w| format!("{w:.0}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let y = wavelengths.map(|w| cmf_at(w)[1] as f32);
+        self.y_row = y;
+        self.to_output = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        self
+    }
+
+    /// The band wavelengths in band mode.
+    pub fn bands(&self) -> Option<[f64; 3]> {
+        self.bands
     }
 
     /// Name of the rendering space.
@@ -122,13 +189,32 @@ impl ColourSetup {
         }
     }
 
-    /// Prefiltered, balanced reflectance.
+    /// Prefiltered, balanced reflectance (its spectral values in band mode).
     pub fn reflectance_rgb(&self, s: &Spectrum) -> [f64; 3] {
+        if let Some(b) = self.bands {
+            return b.map(|w| {
+                if w > 0.0 {
+                    s.value_at(w, candela_color::Extrapolation::Constant)
+                } else {
+                    0.0
+                }
+            });
+        }
         self.prefilter.reflectance_rgb(s).unwrap_or([0.0; 3])
     }
 
     /// Balanced rendering-space colour of an emission spectrum scaled to Y = 1.
     pub fn unit_luminance_rgb(&self, s: &Spectrum) -> [f64; 3] {
+        if let Some(b) = self.bands {
+            let y = band_luminance(s);
+            return b.map(|w| {
+                if w > 0.0 && y > 0.0 {
+                    s.value_at(w, candela_color::Extrapolation::Zero) / y
+                } else {
+                    0.0
+                }
+            });
+        }
         let cmfs = Observer::Cie1931TwoDegree.cmfs();
         let Ok(xyz) = cmfs.xyz_of(s) else {
             return [1.0; 3];

@@ -280,6 +280,9 @@ pub struct ColourChoice {
     pub illuminant: Option<String>,
     /// Will a sky be added (its D65 colour then dominates unless overridden)?
     pub daylight: bool,
+    /// Spectral band mode: render spectral values at these three wavelengths (nm)
+    /// instead of RGB ([`crate::colour::ColourSetup::with_bands`]).
+    pub bands: Option<[f64; 3]>,
 }
 
 impl Default for ColourChoice {
@@ -288,6 +291,7 @@ impl Default for ColourChoice {
             space: "sharp".into(),
             illuminant: None,
             daylight: false,
+            bands: None,
         }
     }
 }
@@ -337,6 +341,10 @@ fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
         choice.daylight,
         &parts,
     )?;
+    let setup = match choice.bands {
+        Some(b) => setup.with_bands(b),
+        None => setup,
+    };
     let mut scene = Scene::default();
     scene.stats = crate::scene::SceneStats {
         faces: c.faces,
