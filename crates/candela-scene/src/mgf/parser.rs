@@ -77,7 +77,7 @@ impl<H: Handler> Parser<H> {
     /// Loads a file (`mg_load`).
     pub fn load(&mut self, path: &Path) -> Result<()> {
         self.open(path)?;
-        let r = self.run_file(0);
+        let r = self.run_file(0, self.state.objects.len());
         self.files.pop();
         r
     }
@@ -90,7 +90,7 @@ impl<H: Handler> Parser<H> {
             None,
             Box::new(Cursor::new(text.as_bytes().to_vec())),
         );
-        let r = self.run_file(0);
+        let r = self.run_file(0, self.state.objects.len());
         self.files.pop();
         r
     }
@@ -143,10 +143,10 @@ impl<H: Handler> Parser<H> {
         Ok(())
     }
 
-    /// Reads the top file to its end. `extra_xf` levels were pushed for this file by `i`.
-    fn run_file(&mut self, extra_xf: usize) -> Result<()> {
+    /// Reads the top file to its end. `extra_xf` levels were pushed for this file by `i`;
+    /// `obase` objects were open before them (an `i` array adds an instance object).
+    fn run_file(&mut self, extra_xf: usize, obase: usize) -> Result<()> {
         let base = self.state.xf.len() - extra_xf.min(self.state.xf.len());
-        let obase = self.state.objects.len();
         let mut line = String::new();
         loop {
             let top = self.files.len() - 1;
@@ -361,6 +361,7 @@ impl<H: Handler> Parser<H> {
             return Err(ErrorKind::ArgCount.into());
         }
         self.open(Path::new(args[1]))?;
+        let obase = self.state.objects.len();
         let mut extra = 0;
         if args.len() > 2 {
             let mut xf = vec!["xf"];
@@ -371,7 +372,7 @@ impl<H: Handler> Parser<H> {
             }
             extra = 1;
         }
-        let r = self.run_file(extra);
+        let r = self.run_file(extra, obase);
         self.files.pop();
         r.map_err(|inner| MgfError {
             inner: Some(Box::new(inner)),

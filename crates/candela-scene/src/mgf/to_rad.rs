@@ -558,9 +558,12 @@ impl ToRad {
 
 impl Handler for ToRad {
     fn supports(&self, e: Entity) -> bool {
+        // objects are taken (and ignored: the state tracks them) so that `xf -a` array
+        // instances get their `a<i>.<j>` object names, as in mgf2rad
         matches!(
             e,
             Entity::Comment
+                | Entity::Object
                 | Entity::Face
                 | Entity::Sph
                 | Entity::Cyl
