@@ -83,7 +83,10 @@ def split(ps):
     return mats, geo
 
 
-def same_prims(got, ref, tol, what):
+def same_prims(got, ref, tol, what, dielectric_gain=1.0):
+    """Same primitives in the same order. `dielectric_gain` widens the tolerance of
+    dielectric colours, which mgf2rad raises to the power 200: after a round trip through
+    MGF's 6-decimal chromaticities a last-digit difference grows that much."""
     assert len(got) == len(ref), f"{what}: {len(got)} vs {len(ref)}: {[p[1:3] for p in got]} / {[p[1:3] for p in ref]}"
     for a, b in zip(got, ref):
         assert a[:4] == b[:4], f"{what}: {a[:4]} vs {b[:4]}"
@@ -91,7 +94,8 @@ def same_prims(got, ref, tol, what):
         if a[4].size:
             # relative above 1: a dielectric's colour is raised to the power 200
             err = np.abs(a[4] - b[4]) / np.maximum(1.0, np.abs(b[4]))
-            assert np.max(err) <= tol, f"{what} {a[2]}: {a[4]} vs {b[4]}"
+            t = tol * (dielectric_gain if a[1] == "dielectric" else 1.0)
+            assert np.max(err) <= t, f"{what} {a[2]}: {a[4]} vs {b[4]}"
 
 
 def bbox(rad, path):
@@ -152,9 +156,7 @@ TRANSFORMS = VERTS + (
     "xf -mx -ry 20\nf q0 q1 q2 q3\nprism q0 q1 q2 q3 1\ncone o 1 z 0.5\nxf\n"
     "o arr\nxf -a 3 -t 2 0 0 -a 2 -t 0 3 0\nsph o 0.4\nf q0 q1 q2\nxf\no\n"
 )
-MATERIALS = VERTS + "".join(
-    f"m {name} =\n{body}\nxf -t {3 * i} 0 0\nsph o 0.5\nf q0 q1 q2 q3\nxf\n"
-    for i, (name, body) in enumerate([
+MATERIAL_LIST = [
         ("white", "\tc\n\trd .75\n"),
         ("red_plastic", "\tc\n\t\tcxy .6 .32\n\trd .4\n\tc\n\trs .05 .02\n"),
         ("spectral", "\tc\n\t\tcspec 400 700 35 44 47 47 46 47 47 47 46 46 46 48 51 51 51 51 50 50"
@@ -170,7 +172,18 @@ MATERIALS = VERTS + "".join(
         ("white_lamp", "\ted 250\n"),
         ("wgmd", "\tc\n\t\tcxy .55 .35\n\trs .2 .05\n\tc\n\t\tcxy .3 .55\n\trd .4\n\tc\n\tts .1 .2\n"),
         ("clash", "\tc\n\t\tcxy .55 .35\n\ttd .3\n\tc\n\t\tcxy .3 .55\n\trd .4\n"),
-    ]))
+]
+# the materials that mgf2rad writes as WGMDfunc, which rad2mgf cannot read back
+WGMD = {"copper", "wgmd", "clash"}
+
+
+def material_scene(items):
+    return VERTS + "".join(
+        f"m {name} =\n{body}\nxf -t {3 * i} 0 0\nsph o 0.5\nf q0 q1 q2 q3\nxf\n"
+        for i, (name, body) in enumerate(items))
+
+
+MATERIALS = material_scene(MATERIAL_LIST)
 SMOOTH = (
     "v a =\n\tp 0 0 0\n\tn 0 0 1\nv b =\n\tp 1 0 0\n\tn 0 .3 1\nv c =\n\tp 1 1 0\n\tn .2 0 1\n"
     "v d =\n\tp 0 1 0.1\n\tn 0 0 1\nf a b c\nf a b c d\n"
@@ -239,3 +252,284 @@ def test_to_rad_material_file(candela_bin, rad, tmp_path):
     same_prims(prims(gm), prims(rm), MAT_TOL, "material file")
     same_prims(prims(got), prims(ref), GEO_TOL, "geometry file")
     assert not split(prims(got))[0]
+
+
+# ---------------------------------------------------------------- from-rad vs rad2mgf
+
+RAD_SCENE = """# materials of every kind rad2mgf converts
+void plastic red
+0
+0
+5 .6 .2 .1 .04 .05
+void plastic2 aniso
+4 0 0 1 .
+0
+6 .3 .3 .5 .03 .02 .06
+void metal brass
+0
+0
+5 .6 .5 .2 .8 .03
+void metal2 brushed
+4 0 1 0 .
+0
+6 .5 .5 .5 .9 .1 .2
+void trans shade
+0
+0
+7 .7 .7 .6 .02 .05 .5 .2
+void trans2 shade2
+4 0 0 1 .
+0
+8 .7 .6 .6 .03 .05 .1 .4 .3
+void glass window
+0
+0
+3 .86 .9 .88
+void glass flint
+0
+0
+4 .9 .9 .9 1.62
+void dielectric water
+0
+0
+5 .98 .99 .995 1.33 0
+void mirror silver
+0
+0
+3 .9 .9 .9
+void light bulb
+0
+0
+3 50 45 30
+void glow neon
+0
+0
+4 2 .5 .5 0
+void spotlight spot
+0
+0
+7 100 100 100 30 0 0 -1
+void illum window_light
+1 window
+0
+3 1 1 1
+void brightfunc dirt
+2 dirt dirt.cal
+0
+0
+dirt alias grime red
+red polygon floor.1
+0
+0
+12 0 0 0  4 0 0  4 3 0  0 3 0
+brass sphere knob
+0
+0
+4 1 1 1 .5
+aniso bubble hollow
+0
+0
+4 3 2 1 .3
+brushed cylinder post
+0
+0
+7 2 2 0 2 2 2 .1
+shade tube pipe
+0
+0
+7 0 0 2 4 0 2 .05
+window cone shade.1
+0
+0
+8 1 2 2.5 1 2 2 .2 .6
+flint cup lamp.shade
+0
+0
+8 3 1 2.5 3 1 2 .3 .1
+water ring disc
+0
+0
+8 2 1 .01 0 0 1 0 .8
+shade2 ring washer
+0
+0
+8 2 1 .5 0 .6 .8 .9 .3
+silver polygon mirror.1
+0
+0
+9 0 3 0  4 3 0  4 3 2
+bulb sphere bulb.1
+0
+0
+4 1 1 2.8 .1
+neon cylinder tube.1
+0
+0
+7 0 0 2.9 4 0 2.9 .02
+spot ring spot.1
+0
+0
+8 3 2 2.99 0 0 -1 0 .1
+window_light polygon skylight.1
+0
+0
+12 1 1 3  2 1 3  2 2 3  1 2 3
+grime polygon 9patch
+0
+0
+9 0 0 .001 1 0 .001 1 1 .001
+"""
+
+
+def stats_of(candela_bin, path):
+    """`candela mgf stats`: the summary lines (text, numbers) and the material table."""
+    text = ours(candela_bin, "mgf", "stats", path)
+    keep = []
+    for l in text.splitlines():
+        if l.startswith("  ") or "entities" in l:
+            continue
+        words = l.replace("[", " ").replace("]", " ").replace("(", " ").split()
+        nums = []
+        for w in words:
+            try:
+                nums.append(float(w))
+            except ValueError:
+                pass
+        keep.append((l.split(":")[0], np.array(nums)))
+    mats = {l.split()[0]: [float(x) for x in l.split()[1:]] for l in text.splitlines()
+            if l.startswith("  ") and len(l.split()) == 5}
+    return keep, mats
+
+
+def same_stats(a, b):
+    """Same summary: counts and box exact to 1e-6, area and flux to 1e-3 relative
+    (rad2mgf writes ed with 4 digits)."""
+    assert [k for k, _ in a] == [k for k, _ in b]
+    for (k, x), (_, y) in zip(a, b):
+        assert x.shape == y.shape and np.allclose(x, y, rtol=1e-3, atol=1e-6), (k, x, y)
+
+
+@pytest.mark.parametrize("unit", ["m", "c"])
+def test_from_rad_matches_rad2mgf(candela_bin, rad, tmp_path, unit):
+    (tmp_path / "scene.rad").write_text(RAD_SCENE)
+    ref = rad("rad2mgf", f"-d{unit}", "scene.rad", cwd=tmp_path)
+    got = ours(candela_bin, "mgf", "from-rad", "-d", unit, "scene.rad", cwd=tmp_path)
+    (tmp_path / "ref.mgf").write_text(ref)
+    (tmp_path / "got.mgf").write_text(got)
+    # read back by our parser: same faces, area, bounding box and materials
+    gs, gmats = stats_of(candela_bin, tmp_path / "got.mgf")
+    rs, rmats = stats_of(candela_bin, tmp_path / "ref.mgf")
+    same_stats(gs, rs)
+    assert gmats.keys() == rmats.keys() and len(gmats) >= 10
+    for k in gmats:
+        assert np.allclose(gmats[k], rmats[k], rtol=1e-3, atol=1e-4), (k, gmats[k], rmats[k])
+    # and by Radiance's mgf2rad: the same primitives
+    gp = prims(rad("mgf2rad", "got.mgf", cwd=tmp_path))
+    rp = prims(rad("mgf2rad", "ref.mgf", cwd=tmp_path))
+    gm, gg = split(gp)
+    rm, rg = split(rp)
+    assert len(gg) == 15
+    same_prims(gm, rm, MAT_TOL, "materials", dielectric_gain=200)
+    same_prims(gg, rg, GEO_TOL, "geometry")
+
+
+def test_from_rad_round_trip_of_to_rad(candela_bin, rad, tmp_path):
+    """Shapes through to-rad then from-rad, against mgf2rad then rad2mgf."""
+    (tmp_path / "s.mgf").write_text(
+        SHAPES + material_scene([m for m in MATERIAL_LIST if m[0] not in WGMD]))
+    (tmp_path / "s.rad").write_text(rad("mgf2rad", "s.mgf", cwd=tmp_path))
+    ref = rad("rad2mgf", "s.rad", cwd=tmp_path)
+    got = ours(candela_bin, "mgf", "from-rad", "s.rad", cwd=tmp_path)
+    (tmp_path / "ref.mgf").write_text(ref)
+    (tmp_path / "got.mgf").write_text(got)
+    same_stats(stats_of(candela_bin, tmp_path / "got.mgf")[0],
+               stats_of(candela_bin, tmp_path / "ref.mgf")[0])
+    gm, gg = split(prims(rad("mgf2rad", "got.mgf", cwd=tmp_path)))
+    rm, rg = split(prims(rad("mgf2rad", "ref.mgf", cwd=tmp_path)))
+    same_prims(gm, rm, MAT_TOL, "materials", dielectric_gain=200)
+    same_prims(gg, rg, GEO_TOL, "geometry")
+
+
+# ---------------------------------------------------------------- from-obj vs obj2rad
+
+FLAT_OBJ = """# faces without normals: obj2rad writes each as one polygon, as ours does
+o box
+v 0 0 0
+v 2 0 0
+v 2 1 0
+v 0 1 0
+v 0 0 1
+v 2 0 1
+v 2 1 1
+v 0 1 1
+vt 0 0
+vt 1 0
+vt 1 1
+g base
+usemtl grey
+f 1 4 3 2
+f 5/1 6/2 7/3 8/1
+g walls
+f 1 2 6 5
+f 2 3 7 6
+f 3/1/ 4/2/ 8/3/ 7/1/
+f -4 -8 -5 -1
+o hex
+v 3 0 0
+v 4 0 0
+v 4.5 0.8 0
+v 4 1.6 0
+v 3 1.6 0
+v 2.5 0.8 0
+usemtl grey
+f -6 -5 -4 -3 -2 -1
+"""
+
+
+def obj_pair(candela_bin, rad, work, obj):
+    ref = rad("obj2rad", obj.name, cwd=work)
+    mgf = ours(candela_bin, "mgf", "from-obj", obj.name, cwd=work)
+    (work / "got.mgf").write_text(mgf)
+    got = ours(candela_bin, "mgf", "to-rad", "got.mgf", cwd=work)
+    # obj2rad names modifiers it leaves to the user to define
+    mats = "".join(f"void plastic {m}\n0\n0\n5 .5 .5 .5 0 0\n"
+                   for m in sorted({p[0] for p in prims(ref)} - {"Phong", "void"}))
+    (work / "ref.rad").write_text(mats + ref)
+    (work / "got.rad").write_text(got)
+    return prims(got), prims(ref)
+
+
+def test_from_obj_flat_matches_obj2rad(candela_bin, rad, tmp_path):
+    (tmp_path / "flat.obj").write_text(FLAT_OBJ)
+    got, ref = obj_pair(candela_bin, rad, tmp_path, tmp_path / "flat.obj")
+    gpoly = [p for p in got if p[1] == "polygon"]
+    rpoly = [p for p in ref if p[1] == "polygon"]
+    assert len(gpoly) == len(rpoly) == 7
+    for a, b in zip(gpoly, rpoly):
+        assert a[4].shape == b[4].shape and np.allclose(a[4], b[4], atol=GEO_TOL)
+    assert np.allclose(bbox(rad, tmp_path / "got.rad"), bbox(rad, tmp_path / "ref.rad"))
+    same_hits(rad, tmp_path / "got.rad", tmp_path / "ref.rad")
+
+
+def test_from_obj_with_normals_and_mtl(candela_bin, rad, tmp_path):
+    """Normals, negative indices, groups and MTL materials. obj2rad splits every face with
+    normals into triangles; ours keeps a face whose normals are its own as one polygon
+    (as mgf2rad does), so surfaces, not polygon counts, are compared, and the smoothed
+    triangles (Phong texfunc) must agree."""
+    for f in ("model.obj", "model.mtl"):
+        (tmp_path / f).write_text((SCENES / f).read_text())
+    got, ref = obj_pair(candela_bin, rad, tmp_path, tmp_path / "model.obj")
+    gt = [p for p in got if p[1] == "texfunc"]
+    rt = [p for p in ref if p[1] == "texfunc"]
+    assert len(gt) == len(rt) == 1
+    assert np.allclose(gt[0][4], rt[0][4], atol=1e-6)
+    assert np.allclose(bbox(rad, tmp_path / "got.rad"), bbox(rad, tmp_path / "ref.rad"))
+    same_hits(rad, tmp_path / "got.rad", tmp_path / "ref.rad")
+    # the MTL mapping: Kd -> plastic colour, Ks/Ns -> specularity and roughness,
+    # Ke -> light, d/Ni -> glass
+    types = {p[2]: (p[1], p[4]) for p in got if p[1] in MATERIAL_TYPES}
+    assert types["red"][0] == "plastic"
+    assert abs(types["red"][1][4] - (2 / 50) ** 0.5) < 1e-6
+    assert types["shiny"][0] == "metal"
+    assert types["lamp"][0] == "light"
+    assert types["glassy"][0] == "glass" and abs(types["glassy"][1][3] - 1.5) < 1e-6

@@ -53,7 +53,7 @@ kept as comments. Inline commands (!cmd) are refused: expand them first with xfo
   candela mgf from-obj model.obj -o model.mgf && candela mgf to-rad model.mgf -o model.rad
 
 Reads v, vn, f (v, v/vt, v//vn, v/vt/vn, negative indices), o and g (MGF objects),
-usemtl and mtllib. MTL: Kd -> rd, Ks -> rs with roughness sqrt(2/(Ns+2)), d or Tr ->
+usemtl and mtllib. MTL: Kd -> rd, Ks -> rs with roughness sqrt(2/Ns), d or Tr ->
 specular transmission 1-d, Ni -> ir, Ke -> ed = Y(Ke)*pi*179 lm/m^2; RGB is read in
 Radiance's standard primaries. Texture coordinates, smoothing groups, lines and
 free-form surfaces are ignored (counted in a warning).")]
@@ -315,8 +315,8 @@ fn from_rad(a: FromRadArgs) -> Result<()> {
         let text = std::fs::read_to_string(f).with_context(|| format!("{}", f.display()))?;
         t.add(&f.display().to_string(), &text)?;
     }
-    for u in &t.unsupported {
-        eprintln!("candela: warning: {u}: no MGF equivalent, kept as a comment");
+    for w in &t.warnings {
+        eprintln!("candela: warning: {w}");
     }
     emit(&a.out, &t.finish())
 }

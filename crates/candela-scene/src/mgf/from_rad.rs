@@ -118,8 +118,9 @@ pub struct FromRad {
     current_material: String,
     current_object: String,
     vertices: HashMap<String, String>,
-    /// Primitives written as comments because MGF has nothing for them.
-    pub unsupported: Vec<String>,
+    /// Primitives written as comments because MGF has nothing for them, and modifiers
+    /// used without an MGF definition.
+    pub warnings: Vec<String>,
 }
 
 fn unspace(s: &str) -> String {
@@ -148,7 +149,7 @@ impl FromRad {
             current_material: String::new(),
             current_object: "Untitled".into(),
             vertices: HashMap::new(),
-            unsupported: Vec::new(),
+            warnings: Vec::new(),
         };
         t.out
             .push_str("# The following was converted from RADIANCE scene input\n");
@@ -537,8 +538,10 @@ impl FromRad {
                     let _ = write!(self.out, " {}", fmt_g12(*v));
                 }
                 self.out.push_str("\n\n");
-                self.unsupported
-                    .push(format!("{}:{}: {} {}", self.file, p.line, p.kind, p.id));
+                self.warnings.push(format!(
+                    "{}:{}: {} {}: no MGF equivalent, kept as a comment",
+                    self.file, p.line, p.kind, p.id
+                ));
                 if self.materials.contains(&p.modifier) {
                     let m = p.modifier.clone();
                     self.new_material(&p.id, Some(&m));
@@ -575,7 +578,17 @@ impl FromRad {
     fn set_geometry(&mut self, p: &Prim<'_>) {
         // material (`setmat`)
         if p.modifier != self.current_material && p.modifier != "void" {
-            let _ = writeln!(self.out, "m {}", p.modifier);
+            if self.materials.contains(&p.modifier) {
+                let _ = writeln!(self.out, "m {}", p.modifier);
+            } else {
+                // rad2mgf selects it anyway, which MGF readers refuse as undefined
+                self.warnings.push(format!(
+                    "{}:{}: modifier '{}' has no MGF definition; the default material is used",
+                    self.file, p.line, p.modifier
+                ));
+                let _ = writeln!(self.out, "m {} =", p.modifier);
+                self.materials.insert(p.modifier.clone());
+            }
             self.current_material = p.modifier.clone();
         }
         // object: the identifier less its last `.suffix` (`setobj`)

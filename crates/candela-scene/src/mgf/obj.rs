@@ -5,8 +5,8 @@
 //!
 //! MTL to MGF, colours taken in Radiance's standard primaries (as `rad2mgf` takes RGB):
 //! `Kd` gives `rd` (its Y) and its chromaticity; `Ks` gives `rs` with roughness
-//! `sqrt(2 / (Ns + 2))` (the Phong exponent's equivalent Gaussian slope; `Ns` 0 or absent
-//! gives 1, a plain diffuse lobe); `d` (or `Tr` = 1 - d) below 1 makes the rest a clear
+//! `sqrt(2 / Ns)` (the seed's Phong-exponent-to-roughness rule, App. B application notes;
+//! at most 1, which `Ns` 2 or less or absent gives); `d` (or `Tr` = 1 - d) below 1 makes the rest a clear
 //! specular transmission `ts` = 1 - d, scaling `rd` and `rs` by `d`; `Ni` gives `ir`;
 //! `Ke` gives `ed` = Y(Ke) · π · 179 lm/m^2, read as radiance in W/sr/m^2 the way `rad2mgf`
 //! reads `light`. Reflectances summing above 1 are scaled down to sum to 1.
@@ -68,12 +68,14 @@ impl Default for MtlMaterial {
     }
 }
 
-/// Roughness of a Phong exponent (`Ns`): `sqrt(2 / (Ns + 2))`, at most 1.
+/// Roughness of a Phong exponent (`Ns`): `sqrt(2 / Ns)`, the seed's recommended
+/// approximation (App. B application notes, "roughness = sqrt(2/specular_power)"), at most 1
+/// (`Ns` 2 or less, or absent, gives 1).
 pub fn ns_roughness(ns: f64) -> f64 {
-    if ns <= 0.0 {
+    if ns <= 2.0 {
         1.0
     } else {
-        (2.0 / (ns + 2.0)).sqrt().min(1.0)
+        (2.0 / ns).sqrt()
     }
 }
 
