@@ -34,3 +34,5 @@ pub use writer::{parse_keep, Writer};
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod translate_tests;

@@ -91,9 +91,9 @@ mod tests {
             assert!((v - 1.0).abs() < 1e-9, "{c:?}");
         }
         assert!((bright([1.0, 1.0, 1.0]) - 1.0).abs() < 1e-9);
-        // Radiance's CIE_rf, CIE_gf, CIE_bf
-        assert!((bright([1.0, 0.0, 0.0]) - 0.265074126).abs() < 1e-6);
-        assert!((bright([0.0, 1.0, 0.0]) - 0.670114631).abs() < 1e-6);
+        // Radiance's CIE_rf, CIE_gf as its color.h macros evaluate for these primaries
+        assert!((bright([1.0, 0.0, 0.0]) - 0.26510582).abs() < 1e-7);
+        assert!((bright([0.0, 1.0, 0.0]) - 0.67010582).abs() < 1e-7);
     }
 
     #[test]

@@ -79,10 +79,11 @@ fn rgb_line(out: &mut String, n: usize, c: [f64; 3], extra: &[f64]) {
 
 /// `mgf2rad`'s `cvtcolor`: an MGF colour of luminance factor `y` in Radiance RGB.
 pub fn color_rgb(c: &MgfColor, y: f64) -> [f64; 3] {
-    if y <= 0.0 {
+    let [x, yy] = c.xy();
+    // no luminance (or a chromaticity on y = 0, which has none to give): black
+    if y <= 0.0 || yy <= 0.0 {
         return [0.0; 3];
     }
-    let [x, yy] = c.xy();
     let xyz = [x / yy * y, y, y * (1.0 / yy - 1.0) - x / yy * y];
     cie_rgb(xyz)
 }
@@ -239,7 +240,12 @@ pub fn material_text(m: &Material, name: &str, opts: &ToRadOptions) -> Result<St
         add(color_rgb(&m.rs_c, m.rs), color_rgb(&m.rd_c, m.rd))
     };
     let _ = writeln!(o, "\nvoid metal {name}\n0\n0");
-    rgb_line(&mut o, 5, c, &[m.rs / (m.rd + m.rs), m.rs_a]);
+    let spec = if m.rd + m.rs > 0.0 {
+        m.rs / (m.rd + m.rs)
+    } else {
+        0.0
+    };
+    rgb_line(&mut o, 5, c, &[spec, m.rs_a]);
     Ok(o)
 }
 
