@@ -103,7 +103,7 @@ fn from_rad_round_trip_and_errors() {
     // errors: file and line, no output file
     std::fs::write(
         &r,
-        "void metal steel\n0\n0\n5 .7 .7 .7 .9\nsteel sphere s\n",
+        "void metal steel\n0\n0\n4 .7 .7 .7 .9\nsteel sphere s\n",
     )
     .unwrap();
     let bad = d.join("bad.mgf");
