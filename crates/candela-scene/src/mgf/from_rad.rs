@@ -69,7 +69,10 @@ struct Word {
 /// Splits Radiance text into words: `#` comments run to the end of the line and are kept
 /// (returned separately, with their line), double quotes group a word. Inline commands
 /// (`!` at the start of a word where a primitive would start) are reported as errors.
-fn words(text: &str, file: &str) -> Result<(Vec<Word>, Vec<(usize, String)>), RadError> {
+/// Comments, each with the index of the word it precedes.
+type Comments = Vec<(usize, String)>;
+
+fn words(text: &str, file: &str) -> Result<(Vec<Word>, Comments), RadError> {
     let mut out = Vec::new();
     let mut comments = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -305,7 +308,7 @@ impl FromRad {
         let f = &p.fargs;
         match p.kind {
             "polygon" => {
-                if f.len() < 9 || f.len() % 3 != 0 {
+                if f.len() < 9 || !f.len().is_multiple_of(3) {
                     return Err(self.bad(p, "a multiple of 3, at least 9"));
                 }
                 self.set_geometry(p);
