@@ -14,6 +14,9 @@ use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
 use std::fmt::{self, Write};
 
+/// Vertices remembered for reuse before the table starts over (`rad2mgf`'s `NVERTS`).
+pub const VERTEX_TABLE: usize = 16000;
+
 /// A Radiance input error with its place.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RadError {
@@ -60,55 +63,70 @@ impl RadUnit {
 }
 
 /// One word of the input and the line it is on.
-#[derive(Debug, Clone)]
-struct Word {
-    text: String,
+#[derive(Debug, Clone, Copy)]
+struct Word<'a> {
+    text: &'a str,
     line: usize,
 }
 
-/// Splits Radiance text into words: `#` comments run to the end of the line and are kept
-/// (returned separately, with their line), double quotes group a word. Inline commands
-/// (`!` at the start of a word where a primitive would start) are reported as errors.
-/// Comments, each with the index of the word it precedes.
-type Comments = Vec<(usize, String)>;
+/// Words of Radiance text, one at a time: `#` comments run to the end of the line and are
+/// set aside for the translator to copy, double quotes group a word.
+struct Tokens<'a> {
+    lines: std::iter::Enumerate<std::str::Lines<'a>>,
+    rest: &'a str,
+    line: usize,
+    comments: Vec<&'a str>,
+}
 
-fn words(text: &str, file: &str) -> Result<(Vec<Word>, Comments), RadError> {
-    let mut out = Vec::new();
-    let mut comments = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        let mut rest = raw;
-        loop {
-            rest = rest.trim_start();
-            if rest.is_empty() {
-                break;
-            }
-            if let Some(c) = rest.strip_prefix('#') {
-                comments.push((out.len(), c.trim_end().to_string()));
-                break;
-            }
-            if let Some(q) = rest.strip_prefix('"') {
-                let end = q.find('"').ok_or_else(|| RadError {
-                    file: file.into(),
-                    line,
-                    message: "unterminated quoted word".into(),
-                })?;
-                out.push(Word {
-                    text: q[..end].to_string(),
-                    line,
-                });
-                rest = &q[end + 1..];
-                continue;
-            }
-            let end = rest.find(|c: char| c.is_whitespace()).unwrap_or(rest.len());
-            out.push(Word {
-                text: rest[..end].to_string(),
-                line,
-            });
-            rest = &rest[end..];
+impl<'a> Tokens<'a> {
+    fn new(text: &'a str) -> Tokens<'a> {
+        Tokens {
+            lines: text.lines().enumerate(),
+            rest: "",
+            line: 0,
+            comments: Vec::new(),
         }
     }
-    Ok((out, comments))
+
+    /// The next word; `Err(line)` for an unterminated quote.
+    fn next_word(&mut self) -> Result<Option<Word<'a>>, usize> {
+        loop {
+            self.rest = self.rest.trim_start();
+            if self.rest.is_empty() {
+                match self.lines.next() {
+                    Some((i, l)) => {
+                        self.line = i + 1;
+                        self.rest = l;
+                        continue;
+                    }
+                    None => return Ok(None),
+                }
+            }
+            if let Some(c) = self.rest.strip_prefix('#') {
+                self.comments.push(c.trim());
+                self.rest = "";
+                continue;
+            }
+            if let Some(q) = self.rest.strip_prefix('"') {
+                let end = q.find('"').ok_or(self.line)?;
+                self.rest = &q[end + 1..];
+                return Ok(Some(Word {
+                    text: &q[..end],
+                    line: self.line,
+                }));
+            }
+            let end = self
+                .rest
+                .find(|c: char| c.is_whitespace())
+                .unwrap_or(self.rest.len());
+            let text = &self.rest[..end];
+            self.rest = &self.rest[end..];
+            return Ok(Some(Word {
+                text,
+                line: self.line,
+            }));
+        }
+    }
 }
 
 /// The translator's state (`rad2mgf`'s material table, current material and object, and
@@ -179,16 +197,12 @@ impl FromRad {
     /// Translates one Radiance file's text; `name` is used in messages and comments.
     pub fn add(&mut self, name: &str, text: &str) -> Result<(), RadError> {
         self.file = name.to_string();
-        let (words, comments) = words(text, name)?;
+        let mut t = Tokens::new(text);
         let _ = writeln!(self.out, "# Begin conversion from: {name}");
-        let mut ci = 0;
-        let mut i = 0;
-        while i < words.len() {
-            while ci < comments.len() && comments[ci].0 <= i {
-                let _ = writeln!(self.out, "# {}", comments[ci].1.trim_start());
-                ci += 1;
-            }
-            let w = &words[i];
+        loop {
+            let w = self.word(&mut t)?;
+            self.flush_comments(&mut t);
+            let Some(w) = w else { break };
             if w.text.starts_with('!') {
                 return Err(self.err(
                     w.line,
@@ -199,13 +213,21 @@ impl FromRad {
                     ),
                 ));
             }
-            i = self.primitive(&words, i)?;
-        }
-        for c in &comments[ci..] {
-            let _ = writeln!(self.out, "# {}", c.1.trim_start());
+            self.primitive(&mut t, w)?;
         }
         let _ = writeln!(self.out, "# End conversion from: {name}");
         Ok(())
+    }
+
+    fn flush_comments(&mut self, t: &mut Tokens<'_>) {
+        for c in t.comments.drain(..) {
+            let _ = writeln!(self.out, "# {c}");
+        }
+    }
+
+    fn word<'a>(&self, t: &mut Tokens<'a>) -> Result<Option<Word<'a>>, RadError> {
+        t.next_word()
+            .map_err(|line| self.err(line, "unterminated quoted word"))
     }
 
     /// The MGF text, closed (`rad2mgf`'s `uninit`).
@@ -219,66 +241,62 @@ impl FromRad {
         self.out
     }
 
-    fn primitive(&mut self, w: &[Word], start: usize) -> Result<usize, RadError> {
-        let line = w[start].line;
-        let get = |k: usize, what: &str| -> Result<&Word, RadError> {
-            w.get(k).ok_or_else(|| RadError {
-                file: self.file.clone(),
-                line: w.last().map(|x| x.line).unwrap_or(line),
-                message: format!("unexpected end of file: {what} expected"),
-            })
+    fn primitive(&mut self, t: &mut Tokens<'_>, first: Word<'_>) -> Result<(), RadError> {
+        let line = first.line;
+        let mut get = |this: &Self, what: &str| -> Result<Word<'_>, RadError> {
+            match this.word(t)? {
+                Some(w) => Ok(w),
+                None => Err(this.err(
+                    t.line.max(line),
+                    format!("unexpected end of file: {what} expected"),
+                )),
+            }
         };
-        let modifier = unspace(&get(start, "modifier")?.text);
-        let kind = get(start + 1, "primitive type")?.text.clone();
-        let id = unspace(&get(start + 2, "identifier")?.text);
-        let mut k = start + 3;
+        let modifier = unspace(first.text);
+        let kind = get(self, "primitive type")?.text.to_string();
+        let id = unspace(get(self, "identifier")?.text);
         if kind == "alias" {
-            let target = unspace(&get(k, "alias target")?.text);
+            let target = unspace(get(self, "alias target")?.text);
             self.new_material(&id, Some(&target));
-            return Ok(k + 1);
+            return Ok(());
         }
-        let count = |k: usize, what: &str| -> Result<usize, RadError> {
-            let t = get(k, what)?;
-            t.text.parse::<usize>().map_err(|_| RadError {
-                file: self.file.clone(),
-                line: t.line,
-                message: format!("bad argument syntax for {kind} \"{id}\": '{}'", t.text),
-            })
+        let bad_count = |this: &Self, w: Word<'_>| {
+            this.err(
+                w.line,
+                format!("bad argument syntax for {kind} \"{id}\": '{}'", w.text),
+            )
         };
-        let ns = count(k, "string argument count")?;
-        k += 1;
+        let w = get(self, "string argument count")?;
+        let ns: usize = w.text.parse().map_err(|_| bad_count(self, w))?;
         let mut sargs = Vec::with_capacity(ns.min(1024));
         for _ in 0..ns {
-            sargs.push(get(k, "string argument")?.text.clone());
-            k += 1;
+            sargs.push(get(self, "string argument")?.text.to_string());
         }
-        let ni = count(k, "integer argument count")?;
-        k += 1;
+        let w = get(self, "integer argument count")?;
+        let ni: usize = w.text.parse().map_err(|_| bad_count(self, w))?;
         for _ in 0..ni {
-            let t = get(k, "integer argument")?;
-            if t.text.parse::<i64>().is_err() {
+            let w = get(self, "integer argument")?;
+            if w.text.parse::<i64>().is_err() {
                 return Err(self.err(
-                    t.line,
-                    format!("bad integer argument for {kind} \"{id}\": '{}'", t.text),
+                    w.line,
+                    format!("bad integer argument for {kind} \"{id}\": '{}'", w.text),
                 ));
             }
-            k += 1;
         }
-        let nf = count(k, "real argument count")?;
-        k += 1;
+        let w = get(self, "real argument count")?;
+        let nf: usize = w.text.parse().map_err(|_| bad_count(self, w))?;
         let mut fargs = Vec::with_capacity(nf.min(1 << 16));
         for _ in 0..nf {
-            let t = get(k, "real argument")?;
-            match t.text.parse::<f64>() {
+            let w = get(self, "real argument")?;
+            match w.text.parse::<f64>() {
                 Ok(v) if v.is_finite() => fargs.push(v),
                 _ => {
                     return Err(self.err(
-                        t.line,
-                        format!("bad real argument for {kind} \"{id}\": '{}'", t.text),
+                        w.line,
+                        format!("bad real argument for {kind} \"{id}\": '{}'", w.text),
                     ))
                 }
             }
-            k += 1;
         }
         let p = Prim {
             modifier,
@@ -288,8 +306,7 @@ impl FromRad {
             fargs,
             line,
         };
-        self.convert(&p)?;
-        Ok(k)
+        self.convert(&p)
     }
 
     fn bad(&self, p: &Prim<'_>, want: &str) -> RadError {
@@ -579,6 +596,11 @@ impl FromRad {
     }
 
     fn set_geometry(&mut self, p: &Prim<'_>) {
+        // a bounded vertex table, as rad2mgf's: names are reused (MGF redefines them) once
+        // it is full, between primitives so that one face never sees a name twice
+        if self.vertices.len() >= VERTEX_TABLE {
+            self.vertices.clear();
+        }
         // material (`setmat`)
         if p.modifier != self.current_material && p.modifier != "void" {
             if self.materials.contains(&p.modifier) {

@@ -435,3 +435,25 @@ proptest! {
         let _ = t.add("x.obj", &s, &|_| Err(std::io::ErrorKind::NotFound.into()));
     }
 }
+
+#[test]
+fn from_rad_vertex_table_starts_over_safely() {
+    // 6000 triangles, 18000 distinct vertices: past the table size, names are reused
+    let mut text = String::from("void plastic w\n0\n0\n5 .5 .5 .5 0 0\n");
+    for i in 0..6000 {
+        let x = i as f64;
+        text.push_str(&format!(
+            "w polygon t{i}\n0\n0\n9 {x} 0 0 {x} 1 0 {x} 0 1\n"
+        ));
+    }
+    let mgf = rad_to_mgf("t.rad", &text, RadUnit::Metre).unwrap();
+    assert!(
+        mgf.contains("v v0 =")
+            && !mgf.contains(&format!("v v{} =", super::from_rad::VERTEX_TABLE + 2))
+    );
+    let mut p = Parser::new(Stats::default());
+    p.load_str("out.mgf", &mgf).unwrap();
+    assert_eq!(p.handler.faces, 6000);
+    assert!((p.handler.total_area() - 3000.0).abs() < 1e-9);
+    assert_eq!(p.handler.bbox, Some(([0.0; 3], [5999.0, 1.0, 1.0])));
+}
