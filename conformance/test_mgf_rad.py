@@ -192,7 +192,12 @@ SMOOTH = (
     "f h i j\nxf -mz -t 0 0 2\nf a b c\nxf\n"
 )
 
+# the seed's 3x4x5 array of spheres moved to (15, 30, 45) (App. B, xf)
+SEED_ARRAY = ("v v0 =\n\tp 0 0 0\nm glow =\n\ted 100\n"
+              "xf -a 3 -t 1 0 0 -a 4 -t 0 1 0 -a 5 -t 0 0 1 -i 1 -t 15 30 45\nsph v0 0.1\nxf\n")
+
 TO_RAD = {
+    "seed_sphere_array": (SEED_ARRAY, []),
     "shapes": (SHAPES, []),
     "transforms": (TRANSFORMS, []),
     "materials": (MATERIALS, []),

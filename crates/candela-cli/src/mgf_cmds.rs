@@ -71,8 +71,7 @@ pub struct OutArg {
 /// `candela mgf to-rad`.
 #[derive(Debug, Args)]
 pub struct ToRadArgs {
-    /// MGF files, translated in turn.
-    #[arg(required = true)]
+    /// MGF files, translated in turn; standard input when none is given (read whole).
     pub files: Vec<PathBuf>,
     /// Emitter multiplier (mgf2rad -e).
     #[arg(short = 'e', long = "emult", default_value_t = 1.0)]
@@ -92,8 +91,7 @@ pub struct ToRadArgs {
 /// `candela mgf from-rad`.
 #[derive(Debug, Args)]
 pub struct FromRadArgs {
-    /// Radiance scene files.
-    #[arg(required = true)]
+    /// Radiance scene files; standard input when none is given.
     pub files: Vec<PathBuf>,
     /// Unit of the input: m (metres), c (centimetres), f (feet) or i (inches) (rad2mgf -d).
     #[arg(short = 'd', long = "unit", default_value = "m")]
@@ -239,6 +237,13 @@ fn filter(a: FilterArgs) -> Result<()> {
     Ok(())
 }
 
+fn read_stdin() -> Result<String> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut std::io::stdin(), &mut text)
+        .context("reading standard input")?;
+    Ok(text)
+}
+
 fn emit(out: &OutArg, text: &str) -> Result<()> {
     let target = out.output.clone().unwrap_or_else(|| PathBuf::from("-"));
     candela_image::io::write_bytes(&target, text.as_bytes())
@@ -272,6 +277,17 @@ fn to_rad(a: ToRadArgs) -> Result<()> {
     h.geometry.push_str(&header);
     let mut p = Parser::new(h);
     setup(&mut p, &a.flags)?;
+    if a.files.is_empty() {
+        let text = read_stdin()?;
+        p.load_str("<stdin>", &text)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        if p.nunknown > 0 {
+            let n = p.nunknown;
+            p.handler
+                .geometry
+                .push_str(&format!("## <stdin>: {n} unknown entities\n"));
+        }
+    }
     for f in &a.files {
         p.handler.geometry.push_str(&format!(
             "## {} ##############################\n",
@@ -311,6 +327,9 @@ fn from_rad(a: FromRadArgs) -> Result<()> {
         u => anyhow::bail!("unknown unit '{u}' (m, c, f or i)"),
     };
     let mut t = FromRad::new(unit);
+    if a.files.is_empty() {
+        t.add("standard input", &read_stdin()?)?;
+    }
     for f in &a.files {
         let text = std::fs::read_to_string(f).with_context(|| format!("{}", f.display()))?;
         t.add(&f.display().to_string(), &text)?;

@@ -161,3 +161,27 @@ fn help_teaches_with_examples() {
         );
     }
 }
+
+#[test]
+fn to_rad_and_from_rad_read_standard_input() {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let run = |args: &[&str], input: &str| -> String {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_candela"))
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        c.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+        ok(&c.wait_with_output().unwrap())
+    };
+    let rad = run(&["mgf", "to-rad"], "v a =\n\tp 1 2 3\nsph a 2\n");
+    assert!(rad.contains("mat sphere s1\n0\n0\n4 1 2 3 2\n"), "{rad}");
+    let mgf = run(&["mgf", "from-rad"], &rad);
+    assert!(
+        mgf.contains("sph v0 2\n") && mgf.contains("\tp 1 2 3\n"),
+        "{mgf}"
+    );
+}
