@@ -49,7 +49,8 @@ enum Command {
     Ies(scene_cmds::IesCommand),
     /// Sun position and CIE sky for a date, time and place (as gensky).
     Sky(scene_cmds::SkyArgs),
-    /// MGF scene files: statistics, filtering to entity subsets (mgfilt).
+    /// MGF scene files: statistics, filtering to entity subsets (mgfilt), translation to and
+    /// from Radiance scenes (mgf2rad, rad2mgf) and from Wavefront OBJ.
     #[command(subcommand)]
     Mgf(mgf_cmds::MgfCommand),
 }

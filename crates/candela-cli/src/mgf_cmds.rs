@@ -25,6 +25,7 @@ pub enum MgfCommand {
   candela mgf to-rad scene.mgf -o scene.rad
   candela mgf to-rad scene.mgf -e 2 -g 0.5 > scene.rad     # doubled emitters, glow
   candela mgf to-rad scene.mgf -m materials.rad -o geometry.rad
+  candela mgf from-obj model.obj | candela mgf to-rad > model.rad
   oconv scene.rad > scene.oct
 
 Materials: ed > 0.1 lm/m^2 gives light (glow with -g) of radiance ed/(pi*179);
@@ -41,6 +42,7 @@ warning (run ies2rad on them).")]
   candela mgf from-rad scene.rad > scene.mgf
   candela mgf from-rad -d c room_in_cm.rad -o room.mgf
   candela mgf from-rad scene.rad | candela mgf stats /dev/stdin
+  xform -e scene.rad | candela mgf from-rad > scene.mgf    # inline commands expanded first
 
 Geometry: polygon, sphere, bubble, cylinder, tube, cone, cup, ring (instance and mesh
 become `i NAME.mgf` includes). Materials: plastic, metal (and the 2 forms), trans,
