@@ -538,3 +538,66 @@ def test_from_obj_with_normals_and_mtl(candela_bin, rad, tmp_path):
     assert types["shiny"][0] == "metal"
     assert types["lamp"][0] == "light"
     assert types["glassy"][0] == "glass" and abs(types["glassy"][1][3] - 1.5) < 1e-6
+
+
+def random_material(rnd, i):
+    """A random legal MGF material (reflectance plus transmittance at most 1)."""
+    lines = [f"m rm{i} ="]
+    if rnd.random() < 0.3:
+        lines.append("\tsides 1")
+    if rnd.random() < 0.4:
+        lines.append(f"\tir {rnd.uniform(1.0, 1.8):.3f} 0")
+    parts = {k: rnd.random() if rnd.random() < 0.6 else 0.0 for k in ("rd", "td", "rs", "ts")}
+    total = sum(parts.values())
+    scale = rnd.uniform(0.3, 0.99) / total if total > 0 else 0.0
+    for k in ("rd", "td", "rs", "ts"):
+        v = parts[k] * scale
+        if v <= 0:
+            continue
+        lines.append("\tc")
+        if rnd.random() < 0.5:
+            x, y = rnd.uniform(0.25, 0.45), rnd.uniform(0.25, 0.45)
+            lines.append(f"\t\tcxy {x:.4f} {y:.4f}")
+        rough = f" {rnd.choice([0, 0.005, 0.05, 0.2]):g}" if k in ("rs", "ts") else ""
+        lines.append(f"\t{k} {v:.4f}{rough}")
+    if rnd.random() < 0.15:
+        lines.append("\tc\n\t\tcct " + str(rnd.randint(2000, 9000)))
+        lines.append(f"\ted {rnd.uniform(1, 2000):.2f}")
+    return "\n".join(lines) + "\n"
+
+
+def random_to_rad_scene(seed):
+    rnd = random.Random(seed)
+    out = [VERTS]
+    for i in range(14):
+        out.append(random_material(rnd, i))
+        x, y, z = (rnd.uniform(-5, 5) for _ in range(3))
+        nx, ny, nz = (rnd.uniform(-1, 1) for _ in range(3))
+        out.append(f"v a{i} =\n\tp {x:.5f} {y:.5f} {z:.5f}\n\tn {nx:.5f} {ny:.5f} {nz:.5f}\n")
+        out.append(f"v b{i} =\n\tp {x + rnd.uniform(.5, 2):.5f} {y:.5f} {z + rnd.uniform(.5, 2):.5f}\n")
+        close = rnd.random() < 0.4
+        if close:
+            mirror = rnd.choice(["", " -mx", " -my"])
+            out.append(f"xf -rz {rnd.uniform(0, 360):.3f}{mirror} -s {rnd.uniform(.5, 2):.3f}"
+                       f" -t {rnd.uniform(-3, 3):.4f} 0 1\n")
+        r1, r2 = sorted([rnd.uniform(.1, 1), rnd.uniform(1.1, 2)])
+        out.append(rnd.choice([
+            f"sph a{i} {r2:.5f}\n", f"cyl a{i} {r1:.5f} b{i}\n", f"cone a{i} {r1:.5f} b{i} {r2:.5f}\n",
+            f"ring a{i} {r1:.5f} {r2:.5f}\n", f"torus a{i} {r1:.5f} {r2:.5f}\n",
+            "f q0 q1 q2 q3\n", "prism q0 q1 q2 q3 0.5\n", f"sph a{i} -{r1:.5f}\n",
+        ]))
+        if close:
+            out.append("xf\n")
+    return "".join(out)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_scenes_match_mgf2rad(candela_bin, rad, tmp_path, seed):
+    """Random materials (every mgf2rad branch) on random transformed shapes."""
+    (tmp_path / "r.mgf").write_text(random_to_rad_scene(seed))
+    got, ref = to_rad_pair(candela_bin, rad, tmp_path, tmp_path / "r.mgf", [])
+    gm, gg = split(prims(got))
+    rm, rg = split(prims(ref))
+    same_prims(gm, rm, MAT_TOL, "materials")
+    same_prims(gg, rg, GEO_TOL, "geometry")
+    same_hits(rad, tmp_path / "got.rad", tmp_path / "ref.rad")
