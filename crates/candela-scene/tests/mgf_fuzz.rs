@@ -1,7 +1,13 @@
 //! Mutation fuzz of the MGF parser: deterministic byte mutations of a valid corpus must give
-//! a result or a typed error, never a panic, through the statistics and the writer handlers.
+//! a result or a typed error, never a panic, through the statistics, the writer and the
+//! Radiance translator handlers; what `to-rad` writes must read back through `from-rad`,
+//! and mutated Radiance and OBJ text must give a result or a typed error too.
 
-use candela_scene::mgf::{parse_keep, Parser, Stats, Writer};
+use candela_scene::mgf::obj::ObjToMgf;
+use candela_scene::mgf::{
+    parse_keep, rad_to_mgf, Parser, RadUnit, Stats, ToRad, ToRadOptions, Writer,
+};
+use std::path::Path;
 
 const CORPUS: &[&str] = &[
     "#?MGF 1.1\nv c =\n\tp 0 0 0\n\tn 0 0 1\nv t =\n\tp 0 0 2\nm lamp =\n\tc\n\t\tcct 3000\n\ted 100\nsph c 1\n",
@@ -99,6 +105,63 @@ fn mutations_never_panic() {
             let mut again = Parser::new(Stats::default());
             again.nqcdivs = 2;
             let _ = again.load_str("out.mgf", &String::from_utf8_lossy(&out));
+        }
+        let mut r = Parser::new(ToRad::new(ToRadOptions::default()));
+        r.nqcdivs = 2;
+        if r.load_str("fuzz.mgf", &text).is_ok() {
+            // our Radiance output is good Radiance: from-rad reads it, and its MGF parses
+            let rad = r.handler.geometry;
+            let mgf = rad_to_mgf("out.rad", &rad, RadUnit::Metre)
+                .unwrap_or_else(|e| panic!("{e}\n{rad}"));
+            let mut again = Parser::new(Stats::default());
+            again
+                .load_str("back.mgf", &mgf)
+                .unwrap_or_else(|e| panic!("{e}\n{mgf}"));
+        }
+    }
+    assert!(ok > 100 && errors > 100, "ok {ok} errors {errors}");
+}
+
+const RAD_CORPUS: &[&str] = &[
+    "void plastic red\n0\n0\n5 .6 .2 .1 .04 .05\nred polygon f.1\n0\n0\n9 0 0 0 1 0 0 1 1 0\n",
+    "void glass g\n0\n0\n4 .9 .9 .9 1.5\ng sphere s\n0\n0\n4 0 0 0 1\nvoid alias h g\nh cup c\n0\n0\n8 0 0 0 0 0 1 .2 .1\n",
+    "# c\nvoid trans2 t\n4 0 0 1 .\n0\n8 .7 .6 .6 .03 .05 .1 .4 .3\nt ring r\n0\n0\n8 0 0 0 0 0 1 0 1\nvoid illum i\n1 t\n0\n3 1 1 1\n",
+];
+
+const OBJ_CORPUS: &[&str] = &[
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nvn 0 0 1\nvt 0 0\no a\ng b\nusemtl m\nf 1/1/1 2/1/1 3/1/1\nf -3 -2 -1\n",
+    "mtllib x.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\nf 1//1 2 3\n",
+];
+
+#[test]
+fn radiance_and_obj_mutations_never_panic() {
+    let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+    let (mut ok, mut errors) = (0, 0);
+    for round in 0..3000 {
+        let rad = mutate(&mut rng, RAD_CORPUS[round % RAD_CORPUS.len()].as_bytes());
+        match rad_to_mgf("fuzz.rad", &String::from_utf8_lossy(&rad), RadUnit::Metre) {
+            Ok(mgf) => {
+                ok += 1;
+                let mut p = Parser::new(Stats::default());
+                p.nqcdivs = 2;
+                let _ = p.load_str("out.mgf", &mgf);
+            }
+            Err(e) => {
+                errors += 1;
+                assert!(e.line > 0 && !e.message.is_empty());
+            }
+        }
+        let obj = mutate(&mut rng, OBJ_CORPUS[round % OBJ_CORPUS.len()].as_bytes());
+        let mut t = ObjToMgf::new(Path::new("/nonexistent"));
+        if t.add("fuzz.obj", &String::from_utf8_lossy(&obj), &|_| {
+            Err(std::io::ErrorKind::NotFound.into())
+        })
+        .is_ok()
+        {
+            let mgf = t.finish();
+            let mut p = Parser::new(Stats::default());
+            p.load_str("out.mgf", &mgf)
+                .unwrap_or_else(|e| panic!("{e}\n{mgf}"));
         }
     }
     assert!(ok > 100 && errors > 100, "ok {ok} errors {errors}");

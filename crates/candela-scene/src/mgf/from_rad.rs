@@ -6,7 +6,7 @@
 //! material; `instance`/`mesh` become `i` includes of an MGF file of the same base name.
 //! Other primitives are written as comments. Inline commands (`!cmd`) are refused.
 
-use super::lexer::fmt_g12;
+use super::lexer::fmt_exact as fmt_g12;
 use super::rad_color::rgb_cie;
 use super::to_rad::ONE_SIDED_THICKNESS;
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
@@ -142,6 +142,20 @@ pub struct FromRad {
     /// Primitives written as comments because MGF has nothing for them, and modifiers
     /// used without an MGF definition.
     pub warnings: Vec<String>,
+}
+
+/// A legal MGF name for a Radiance modifier or material identifier: printing ASCII (others
+/// become `_`), starting with a letter or `_` (else `M` is put in front).
+fn material_name(s: &str) -> String {
+    let n: String = s
+        .chars()
+        .map(|c| if c.is_ascii_graphic() { c } else { '_' })
+        .collect();
+    if n.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        n
+    } else {
+        format!("M{n}")
+    }
 }
 
 fn unspace(s: &str) -> String {
@@ -562,7 +576,7 @@ impl FromRad {
                     "{}:{}: {} {}: no MGF equivalent, kept as a comment",
                     self.file, p.line, p.kind, p.id
                 ));
-                if self.materials.contains(&p.modifier) {
+                if self.materials.contains(&material_name(&p.modifier)) {
                     let m = p.modifier.clone();
                     self.new_material(&p.id, Some(&m));
                 }
@@ -582,7 +596,9 @@ impl FromRad {
 
     /// A material definition or alias (`newmat`).
     fn new_material(&mut self, id: &str, alias: Option<&str>) {
-        let alias = alias.filter(|a| self.materials.contains(*a));
+        let id = &material_name(id);
+        let alias = alias.map(material_name);
+        let alias = alias.as_deref().filter(|a| self.materials.contains(*a));
         match alias {
             Some(a) => {
                 let _ = writeln!(self.out, "m {id} = {a}");
@@ -602,19 +618,20 @@ impl FromRad {
             self.vertices.clear();
         }
         // material (`setmat`)
-        if p.modifier != self.current_material && p.modifier != "void" {
-            if self.materials.contains(&p.modifier) {
-                let _ = writeln!(self.out, "m {}", p.modifier);
+        let modifier = material_name(&p.modifier);
+        if modifier != self.current_material && p.modifier != "void" {
+            if self.materials.contains(&modifier) {
+                let _ = writeln!(self.out, "m {modifier}");
             } else {
                 // rad2mgf selects it anyway, which MGF readers refuse as undefined
                 self.warnings.push(format!(
                     "{}:{}: modifier '{}' has no MGF definition; the default material is used",
                     self.file, p.line, p.modifier
                 ));
-                let _ = writeln!(self.out, "m {} =", p.modifier);
-                self.materials.insert(p.modifier.clone());
+                let _ = writeln!(self.out, "m {modifier} =");
+                self.materials.insert(modifier.clone());
             }
-            self.current_material = p.modifier.clone();
+            self.current_material = modifier;
         }
         // object: the identifier less its last `.suffix` (`setobj`)
         let stem = match p.id.rfind('.') {
@@ -635,10 +652,10 @@ impl FromRad {
         }
     }
 
-    /// The name of a vertex at `p`, defining it on first use (`getvertid`; points equal to
-    /// ten significant digits share a vertex; written to 12).
+    /// The name of a vertex at `p`, defining it on first use (`getvertid`, but only equal
+    /// points share a vertex, and they are written so as to read back the same).
     fn vertex(&mut self, p: [f64; 3]) -> String {
-        let key = format!("{:+.9e} {:+.9e} {:+.9e}", p[0], p[1], p[2]);
+        let key = format!("{:e} {:e} {:e}", p[0], p[1], p[2]);
         if let Some(n) = self.vertices.get(&key) {
             return n.clone();
         }

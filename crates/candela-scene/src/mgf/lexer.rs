@@ -148,6 +148,17 @@ pub fn int(s: &str) -> std::result::Result<i64, ErrorKind> {
     }
 }
 
+/// `%.12g` when that reads back as the same number, else the shortest exponent form that
+/// does: coordinates a translator writes stay distinct when they were distinct.
+pub fn fmt_exact(x: f64) -> String {
+    let s = fmt_g12(x);
+    if s.parse::<f64>() == Ok(x) {
+        s
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// `%.12g`, the parser library's `FLTFMT`, used for the numbers of reduced entities.
 pub fn fmt_g12(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {

@@ -8,7 +8,7 @@
 use super::context::{Material, State, Vertex};
 use super::entity::Entity;
 use super::error::{ErrorKind, MgfError};
-use super::lexer::{flt, fmt_g12};
+use super::lexer::{flt, fmt_exact as fmt_g12};
 use super::parser::Handler;
 use super::rad_color::{bright, cie_rgb, mgf_equiv, mgf_grey};
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
@@ -63,6 +63,32 @@ pub struct ToRad {
     written: HashMap<String, u64>,
     /// Polygons written.
     pub polygons: u64,
+}
+
+/// Numbers that overflowed (a huge scale, a chromaticity with y near 0) are refused rather
+/// than written as `inf`, which no Radiance reader takes.
+fn finite(v: &[f64]) -> Result<(), MgfError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(MgfError::with_text(
+            ErrorKind::IllegalValue,
+            "a coordinate or value overflows",
+        ))
+    }
+}
+
+/// A cone or cylinder whose ends coincide once transformed (points so far out that the
+/// difference is lost) has no axis: Radiance refuses it, so it is refused here.
+fn distinct_ends(a: [f64; 3], b: [f64; 3]) -> Result<(), MgfError> {
+    if a == b {
+        Err(MgfError::with_text(
+            ErrorKind::IllegalValue,
+            "the ends coincide after the transform",
+        ))
+    } else {
+        Ok(())
+    }
 }
 
 fn v3(out: &mut String, p: [f64; 3]) {
@@ -359,6 +385,14 @@ impl ToRad {
             return Ok(name);
         }
         let text = material_text(m, &name, &self.opts)?;
+        // every word but the name (an MGF name such as `inf` may read as a number) is a
+        // keyword or a number
+        let nums: Vec<f64> = text
+            .split_whitespace()
+            .filter(|w| *w != name)
+            .filter_map(|w| w.parse::<f64>().ok())
+            .collect();
+        finite(&nums)?;
         if self.separate_materials {
             self.materials.push_str(&text);
         } else {
@@ -387,9 +421,9 @@ impl ToRad {
                 Flatness::Flat => {}
                 Flatness::Bent | Flatness::ReversedBent => {
                     let inv = reverse ^ (f == Flatness::ReversedBent);
-                    self.smooth_triangle(st, &mat, [verts[0], verts[1], verts[2]], inv);
+                    self.smooth_triangle(st, &mat, [verts[0], verts[1], verts[2]], inv)?;
                     if verts.len() == 4 {
-                        self.smooth_triangle(st, &mat, [verts[2], verts[3], verts[0]], inv);
+                        self.smooth_triangle(st, &mat, [verts[2], verts[3], verts[0]], inv)?;
                     }
                     return Ok(());
                 }
@@ -405,8 +439,10 @@ impl ToRad {
         if reverse {
             verts.reverse();
         }
-        for v in &verts {
-            v3(&mut self.geometry, x.point(v.p));
+        let pts: Vec<[f64; 3]> = verts.iter().map(|v| x.point(v.p)).collect();
+        finite(pts.as_flattened())?;
+        for q in pts {
+            v3(&mut self.geometry, q);
         }
         self.polygons += 1;
         Ok(())
@@ -414,14 +450,21 @@ impl ToRad {
 
     /// A triangle with interpolated vertex normals (`mgf2rad`'s `do_tri`): a `Phong`
     /// texfunc of `tmesh.cal` with the barycentric normal coefficients, then the triangle.
-    fn smooth_triangle(&mut self, st: &State, mat: &str, mut v: [Vertex; 3], inv: bool) {
+    fn smooth_triangle(
+        &mut self,
+        st: &State,
+        mat: &str,
+        mut v: [Vertex; 3],
+        inv: bool,
+    ) -> Result<(), MgfError> {
         if inv {
             v.swap(0, 2);
         }
         let x = st.transform();
         let p = v.map(|q| x.point(q.p));
+        finite(p.as_flattened())?;
         let Some((ax, tm)) = barycentric(p) else {
-            return;
+            return Ok(());
         };
         let n = v.map(|q| x.normal(q.n));
         let _ = writeln!(
@@ -449,6 +492,7 @@ impl ToRad {
             v3(&mut self.geometry, q);
         }
         self.polygons += 1;
+        Ok(())
     }
 
     fn sphere(&mut self, st: &State, args: &[&str]) -> Result<(), MgfError> {
@@ -458,6 +502,11 @@ impl ToRad {
         let x = st.transform();
         let c = st.vertex(args[1]).ok_or(ErrorKind::Undefined)?;
         let r = x.length(flt(args[2])?);
+        if r == 0.0 {
+            // (the parser's own reduction refuses it too)
+            return Err(ErrorKind::IllegalValue.into());
+        }
+        finite(&[x.point(c.p).as_slice(), &[r]].concat())?;
         let mat = self.material(st)?;
         let n = self.next("s");
         let ty = if r < 0.0 { "bubble" } else { "sphere" };
@@ -482,6 +531,11 @@ impl ToRad {
         let a = st.vertex(args[1]).ok_or(ErrorKind::Undefined)?.p;
         let b = st.vertex(args[3]).ok_or(ErrorKind::Undefined)?.p;
         let r = x.length(flt(args[2])?);
+        if r == 0.0 {
+            return Err(ErrorKind::IllegalValue.into());
+        }
+        finite(&[x.point(a), x.point(b), [r; 3]].concat())?;
+        distinct_ends(x.point(a), x.point(b))?;
         let mat = self.material(st)?;
         let n = self.next("cy");
         let ty = if r < 0.0 { "tube" } else { "cylinder" };
@@ -520,6 +574,8 @@ impl ToRad {
             r1 = -r1;
             r2 = -r2;
         }
+        finite(&[x.point(a), x.point(b), [r1, r2, 0.0]].concat())?;
+        distinct_ends(x.point(a), x.point(b))?;
         let mat = self.material(st)?;
         let n = self.next("c");
         let ty = if inverted { "cup" } else { "cone" };
@@ -548,6 +604,7 @@ impl ToRad {
         if r1 < 0.0 || r2 <= r1 {
             return Err(ErrorKind::IllegalValue.into());
         }
+        finite(&[x.point(c.p), x.normal(c.n), [r1, r2, 0.0]].concat())?;
         let mat = self.material(st)?;
         let n = self.next("r");
         let _ = writeln!(

@@ -174,11 +174,20 @@ fn primitives_and_inverted_forms() {
     assert_eq!(p.iter().filter(|q| q.1 == "cone").count(), 10);
     assert_eq!(p.iter().filter(|q| q.1 == "polygon").count(), 6);
     // bad radii
-    for bad in ["cone c 0 t 0", "cone c 1 t -1", "ring c 2 1", "ring t 0 1"] {
-        let e = to_rad(&format!("{v}{bad}\n"), Default::default())
+    for bad in [
+        "cone c 0 t 0",
+        "cone c 1 t -1",
+        "ring c 2 1",
+        "ring t 0 1",
+        "sph c 0",
+        "cyl c 0 t",
+        "sph c 1e300",
+    ] {
+        // (the last overflows under the transform)
+        let e = to_rad(&format!("{v}xf -s 1e10\n{bad}\nxf\n"), Default::default())
             .err()
             .unwrap();
-        assert_eq!((e.kind, e.line), (ErrorKind::IllegalValue, 6), "{bad}");
+        assert_eq!((e.kind, e.line), (ErrorKind::IllegalValue, 7), "{bad}");
     }
 }
 
@@ -280,7 +289,13 @@ fn from_rad_materials_and_geometry() {
     assert_eq!(mgf.matches("\tp 0 0 0\n").count(), 1, "{mgf}");
     assert!(mgf.contains("o\no wall\n") && mgf.contains("o\no O1ball\n"));
     assert!(mgf.contains("m paint = red"));
-    assert!(mgf.contains(&format!("\ted {}", lexer::fmt_g12(10.0 * PI * 179.0))));
+    let ed: f64 = mgf
+        .lines()
+        .find_map(|l| l.strip_prefix("\ted "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((ed / (10.0 * PI * 179.0) - 1.0).abs() < 1e-9, "{ed}");
     assert!(mgf.contains("cone v") && mgf.contains(" -0.5 v"), "{mgf}");
     assert!(mgf.contains("# Unsupported RADIANCE primitive:\n# void texfunc wavy"));
     // the result is good MGF
