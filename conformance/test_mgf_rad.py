@@ -33,6 +33,8 @@ class Radiance:
         self.bin = bin_dir
         self.env = dict(os.environ)
         self.env["RAYPATH"] = str(bin_dir.parent / "lib")
+        # oconv runs `!xform` lines through the shell
+        self.env["PATH"] = f"{bin_dir}:{self.env.get('PATH', '')}"
 
     def __call__(self, tool, *args, stdin=None, cwd=None, binary=False):
         p = subprocess.run([str(self.bin / tool), *map(str, args)], input=stdin,
@@ -231,17 +233,43 @@ def test_to_rad_matches_mgf2rad(candela_bin, rad, tmp_path, name):
     same_hits(rad, tmp_path / "got.rad", tmp_path / "ref.rad")
 
 
+# what `ies2rad hlrs2gna.ies` would have left beside the scene: a stand-in luminaire
+FIXTURE = ("void light fixture_lamp\n0\n0\n3 40 40 40\n"
+           "fixture_lamp polygon lens\n0\n0\n12 -.3 -.6 0 -.3 .6 0 .3 .6 0 .3 -.6 0\n")
+
+
 def test_seed_room_matches_mgf2rad(candela_bin, rad, tmp_path):
-    """The seed's room with six file cabinets (App. B 2.3; include and arrays)."""
+    """The seed's room with six file cabinets and ten IES fixtures (App. B 2.3; include,
+    arrays, and `ies` placed with `!xform` when ies2rad's output is there)."""
     for f in ("room.mgf", "filecab.inc"):
         (tmp_path / f).write_text((SCENES / f).read_text())
+    (tmp_path / "hlrs2gna.rad").write_text(FIXTURE)
     got, ref = to_rad_pair(candela_bin, rad, tmp_path, tmp_path / "room.mgf", [])
+    gx = [l for l in got.splitlines() if l.startswith("!xform")]
+    rx = [l for l in ref.splitlines() if l.startswith("!xform")]
+    assert gx == rx and len(gx) == 1, (gx, rx)
     gm, gg = split(prims(got))
     rm, rg = split(prims(ref))
     assert len(rg) > 100
     same_prims(gm, rm, MAT_TOL, "materials")
     same_prims(gg, rg, GEO_TOL, "geometry")
     same_hits(rad, tmp_path / "got.rad", tmp_path / "ref.rad")
+
+
+def test_ies_xform_lines_match_mgf2rad(candela_bin, rad, tmp_path):
+    """`ies` with its own and enclosing transforms (arrays too) when ies2rad's output is
+    there: the same `!xform` lines as mgf2rad's (without `-m`, which mgf2rad passes on to
+    xform, where it means a modifier)."""
+    (tmp_path / "lamp.rad").write_text(FIXTURE)
+    (tmp_path / "i.mgf").write_text(
+        "o room\nxf -t 1 0 0 -rz 30\nies lamp.ies -t 0 0 3 -a 2 -t 1 0 0\nxf\n"
+        "xf -a 2 -t 0 5 0 -a 3 -t 2 0 0 -i 1 -s 2\no fix\nies sub/lamp.ies -rz 90\no\nxf\n"
+        "ies lamp.ies\no\n")
+    got, ref = to_rad_pair(candela_bin, rad, tmp_path, tmp_path / "i.mgf", [])
+    gx = [l for l in got.splitlines() if l.startswith("!xform")]
+    rx = [l for l in ref.splitlines() if l.startswith("!xform")]
+    assert gx == rx and len(gx) == 8, (gx, rx)
+    assert np.allclose(bbox(rad, tmp_path / "got.rad"), bbox(rad, tmp_path / "ref.rad"))
 
 
 def test_to_rad_material_file(candela_bin, rad, tmp_path):

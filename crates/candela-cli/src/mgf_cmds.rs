@@ -34,8 +34,9 @@ differently coloured components give WGMDfunc; other transmission gives trans;
 weak or uncoloured highlights give plastic; the rest metal. Colours go from CIE xy
 to RGB in Radiance's standard primaries. Faces become polygon, sph sphere (bubble
 when negative), cyl cylinder (tube), cone cone (cup), ring ring; torus and prism
-arrive as cones and faces. Transforms are applied. ies entities are skipped with a
-warning (run ies2rad on them).")]
+arrive as cones and faces. Transforms are applied. An ies entity becomes an !xform
+line placing NAME.rad when ies2rad's output for it is in the current directory (run
+`ies2rad NAME.ies` there first); otherwise it is skipped with a warning.")]
     ToRad(ToRadArgs),
     /// Translate a Radiance scene description to MGF, like Radiance's rad2mgf.
     #[command(after_help = "Examples:
@@ -305,7 +306,9 @@ fn to_rad(a: ToRadArgs) -> Result<()> {
         }
     }
     let h = p.handler;
-    for w in &h.warnings {
+    // once each (array instances repeat them)
+    let mut seen = std::collections::HashSet::new();
+    for w in h.warnings.iter().filter(|w| seen.insert(w.as_str())) {
         eprintln!("candela: warning: {w}");
     }
     if let Some(m) = &a.materials {

@@ -99,26 +99,22 @@ pub fn face_holes(args: &[&str]) -> std::result::Result<Vec<String>, ErrorKind> 
     Ok(out)
 }
 
-/// Checks `ies file [-m mult] [-t thick] [xf...]`.
+/// Checks `ies pathname [-m multiplier] [transform]` (seed App. B, `ies`): `-t` after the
+/// name is the transform's translation, as in the seed's room example.
 pub fn check_ies(args: &[&str]) -> std::result::Result<(), ErrorKind> {
     if args.len() < 2 {
         return Err(ErrorKind::ArgCount);
     }
     let mut i = 2;
-    while i < args.len() {
-        match args[i] {
-            "-m" | "-t" => {
-                let v = flt(args.get(i + 1).ok_or(ErrorKind::ArgCount)?)?;
-                if v <= 0.0 {
-                    return Err(ErrorKind::IllegalValue);
-                }
-                i += 2;
-            }
-            _ => {
-                super::xf::XfSpec::parse(&args[i..])?;
-                break;
-            }
+    if args.get(i) == Some(&"-m") {
+        let v = flt(args.get(i + 1).ok_or(ErrorKind::ArgCount)?)?;
+        if v <= 0.0 {
+            return Err(ErrorKind::IllegalValue);
         }
+        i += 2;
+    }
+    if i < args.len() {
+        super::xf::XfSpec::parse(&args[i..])?;
     }
     Ok(())
 }

@@ -63,6 +63,9 @@ pub struct ToRad {
     written: HashMap<String, u64>,
     /// Polygons written.
     pub polygons: u64,
+    /// Where `ies` entities look for the Radiance file `ies2rad` made of their IES file
+    /// (`NAME.rad` for `NAME.ies`); `None`: the current directory, as mgf2rad looks.
+    pub ies_rad_dir: Option<std::path::PathBuf>,
 }
 
 /// Numbers that overflowed (a huge scale, a chromaticity with y near 0) are refused rather
@@ -352,6 +355,28 @@ fn barycentric(p: [[f64; 3]; 3]) -> Option<(usize, [[f64; 3]; 2])> {
     Some((ax, tm))
 }
 
+/// The `xform` arguments of the transforms in effect, innermost first (each applies after
+/// the ones inside it); an array level's `-a N` becomes `-i INDEX`, its current instance.
+fn enclosing_xform_args(st: &State) -> Vec<String> {
+    let mut out = Vec::new();
+    for level in st.xf.iter().rev() {
+        let mut dim = 0;
+        let mut k = 0;
+        while k < level.args.len() {
+            if level.args[k] == "-a" && k + 1 < level.args.len() {
+                out.push("-i".to_string());
+                out.push(level.index.get(dim).copied().unwrap_or(0).to_string());
+                dim += 1;
+                k += 2;
+            } else {
+                out.push(level.args[k].clone());
+                k += 1;
+            }
+        }
+    }
+    out
+}
+
 impl ToRad {
     /// A translator with these options.
     pub fn new(opts: ToRadOptions) -> ToRad {
@@ -492,6 +517,62 @@ impl ToRad {
             v3(&mut self.geometry, q);
         }
         self.polygons += 1;
+        Ok(())
+    }
+
+    /// `ies FILE [-m MULT] [xf...]` (`mgf2rad`'s `r_ies`): when `ies2rad`'s output
+    /// for FILE is there, an `!xform` line placing it with the entity's transform then the
+    /// enclosing ones (array instances as `-i` repeats); otherwise a warning and a comment,
+    /// as no IES conversion is run here.
+    fn ies(&mut self, st: &State, args: &[&str]) -> Result<(), MgfError> {
+        let file = args[1];
+        let base = file.rsplit('/').next().unwrap_or(file);
+        let stem = match base.rfind('.') {
+            Some(d) => &base[..d],
+            None => base,
+        };
+        let rad_name = format!("{stem}.rad");
+        let dir = self
+            .ies_rad_dir
+            .clone()
+            .unwrap_or_else(|| std::path::PathBuf::from("."));
+        // the multiplier was ies2rad's, used when the .rad file was made
+        let options = args.get(2) == Some(&"-m");
+        let own: Vec<&str> = args[if options { 4 } else { 2 }.min(args.len())..].to_vec();
+        if !dir.join(&rad_name).is_file() {
+            let w = format!(
+                "ies {file}: no {rad_name} here; IES files are not converted by this command \
+                 (run `ies2rad{} {file}` in this directory, then translate again); skipped",
+                if options { " -m MULT" } else { "" }
+            );
+            let _ = writeln!(self.geometry, "# {w}");
+            self.warnings.push(w);
+            return Ok(());
+        }
+        if options {
+            self.warnings.push(format!(
+                "ies {file}: -m was for ies2rad when {rad_name} was made; not repeated"
+            ));
+        }
+        let mut line = String::from("\n!xform");
+        let obj = Self::object(st);
+        if let Some(o) = obj.strip_suffix('.') {
+            line.push_str(" -n ");
+            line.push_str(o);
+        }
+        for a in &own {
+            line.push(' ');
+            line.push_str(a);
+        }
+        let enclosing = enclosing_xform_args(st);
+        if !own.is_empty() && !enclosing.is_empty() {
+            line.push_str(" -i 1");
+        }
+        for a in &enclosing {
+            line.push(' ');
+            line.push_str(a);
+        }
+        let _ = writeln!(self.geometry, "{line} {rad_name}");
         Ok(())
     }
 
@@ -656,16 +737,7 @@ impl Handler for ToRad {
             Entity::Cyl => self.cylinder(st, args),
             Entity::Cone => self.cone(st, args),
             Entity::Ring => self.ring(st, args),
-            Entity::Ies => {
-                let w = format!(
-                    "ies {}: IES luminaires are not translated (run ies2rad on it and \
-                     place the result with xform); skipped",
-                    args.get(1).copied().unwrap_or("")
-                );
-                let _ = writeln!(self.geometry, "# {w}");
-                self.warnings.push(w);
-                Ok(())
-            }
+            Entity::Ies => self.ies(st, args),
             _ => Ok(()),
         }
     }

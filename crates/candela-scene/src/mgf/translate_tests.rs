@@ -263,11 +263,42 @@ fn smoothed_faces() {
 }
 
 #[test]
-fn ies_is_skipped_with_a_warning() {
+fn ies_placed_with_xform_when_converted() {
+    // no ies2rad output: skipped with a warning
     let h = to_rad("ies lamp.ies -m 2\n", Default::default()).unwrap();
     assert_eq!(h.warnings.len(), 1);
-    assert!(h.warnings[0].contains("lamp.ies"));
+    assert!(h.warnings[0].contains("lamp.ies") && h.warnings[0].contains("lamp.rad"));
     assert!(!h.geometry.contains("!xform"));
+    // with it: the transforms of the entity, then the enclosing ones with array instances
+    // as `-i` repeats (the lines mgf2rad writes for this input)
+    let d = std::env::temp_dir().join(format!("candela-ies-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("lamp.rad"), "# stand-in\n").unwrap();
+    let mut h = ToRad::new(Default::default());
+    h.ies_rad_dir = Some(d.clone());
+    let mut p = Parser::new(h);
+    p.load_str(
+        "t.mgf",
+        "o room\nxf -t 1 0 0\nies lamp.ies -t 0 0 3 -a 2 -t 1 0 0\nxf\n\
+         xf -a 2 -t 0 5 0\nies sub/lamp.ies -m 2 -rz 90\nxf\nies lamp.ies\no\n",
+    )
+    .unwrap();
+    let lines: Vec<&str> = p
+        .handler
+        .geometry
+        .lines()
+        .filter(|l| l.starts_with("!xform"))
+        .collect();
+    assert_eq!(
+        lines,
+        [
+            "!xform -n room -t 0 0 3 -a 2 -t 1 0 0 -i 1 -t 1 0 0 lamp.rad",
+            "!xform -n room.a0 -rz 90 -i 1 -i 0 -t 0 5 0 lamp.rad",
+            "!xform -n room.a1 -rz 90 -i 1 -i 1 -t 0 5 0 lamp.rad",
+            "!xform -n room lamp.rad",
+        ]
+    );
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
