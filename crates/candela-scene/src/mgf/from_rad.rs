@@ -6,7 +6,7 @@
 //! material; `instance`/`mesh` become `i` includes of an MGF file of the same base name.
 //! Other primitives are written as comments. Inline commands (`!cmd`) are refused.
 
-use super::lexer::fmt_exact as fmt_g12;
+use super::lexer::fmt_exact;
 use super::rad_color::rgb_cie;
 use super::to_rad::ONE_SIDED_THICKNESS;
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
@@ -371,8 +371,8 @@ impl FromRad {
                 let _ = writeln!(
                     self.out,
                     "cone {a} {} {b} {}",
-                    fmt_g12(s * f[6]),
-                    fmt_g12(s * f[7])
+                    fmt_exact(s * f[6]),
+                    fmt_exact(s * f[7])
                 );
             }
             "sphere" | "bubble" => {
@@ -382,7 +382,7 @@ impl FromRad {
                 self.set_geometry(p);
                 let c = self.vertex([f[0], f[1], f[2]]);
                 let s = if p.kind == "bubble" { -1.0 } else { 1.0 };
-                let _ = writeln!(self.out, "sph {c} {}", fmt_g12(s * f[3]));
+                let _ = writeln!(self.out, "sph {c} {}", fmt_exact(s * f[3]));
             }
             "cylinder" | "tube" => {
                 if f.len() != 7 {
@@ -392,7 +392,7 @@ impl FromRad {
                 let a = self.vertex([f[0], f[1], f[2]]);
                 let b = self.vertex([f[3], f[4], f[5]]);
                 let s = if p.kind == "tube" { -1.0 } else { 1.0 };
-                let _ = writeln!(self.out, "cyl {a} {} {b}", fmt_g12(s * f[6]));
+                let _ = writeln!(self.out, "cyl {a} {} {b}", fmt_exact(s * f[6]));
             }
             "ring" => {
                 if f.len() != 8 {
@@ -402,19 +402,19 @@ impl FromRad {
                 let _ = writeln!(
                     self.out,
                     "v cent =\n\tp {} {} {}\n\tn {} {} {}",
-                    fmt_g12(f[0]),
-                    fmt_g12(f[1]),
-                    fmt_g12(f[2]),
-                    fmt_g12(f[3]),
-                    fmt_g12(f[4]),
-                    fmt_g12(f[5])
+                    fmt_exact(f[0]),
+                    fmt_exact(f[1]),
+                    fmt_exact(f[2]),
+                    fmt_exact(f[3]),
+                    fmt_exact(f[4]),
+                    fmt_exact(f[5])
                 );
                 let (r0, r1) = if f[6] < f[7] {
                     (f[6], f[7])
                 } else {
                     (f[7], f[6])
                 };
-                let _ = writeln!(self.out, "ring cent {} {}", fmt_g12(r0), fmt_g12(r1));
+                let _ = writeln!(self.out, "ring cent {} {}", fmt_exact(r0), fmt_exact(r1));
             }
             "instance" | "mesh" => {
                 let Some(octree) = p.sargs.first() else {
@@ -546,7 +546,7 @@ impl FromRad {
                 let xyz = rgb_cie([f[0], f[1], f[2]]);
                 self.color(xyz);
                 let ed = xyz[1] * PI * RADIANCE_WHITE_EFFICACY_LM_PER_W;
-                let _ = writeln!(self.out, "\ted {}", fmt_g12(ed));
+                let _ = writeln!(self.out, "\ted {}", fmt_exact(ed));
             }
             "illum" => {
                 if p.sargs.len() == 1 && p.sargs[0] != "void" {
@@ -569,7 +569,7 @@ impl FromRad {
                 }
                 let _ = write!(self.out, "\n# 0\n# {}", f.len());
                 for v in f {
-                    let _ = write!(self.out, " {}", fmt_g12(*v));
+                    let _ = write!(self.out, " {}", fmt_exact(*v));
                 }
                 self.out.push_str("\n\n");
                 self.warnings.push(format!(
@@ -663,9 +663,9 @@ impl FromRad {
         let _ = writeln!(
             self.out,
             "v {name} =\n\tp {} {} {}",
-            fmt_g12(p[0]),
-            fmt_g12(p[1]),
-            fmt_g12(p[2])
+            fmt_exact(p[0]),
+            fmt_exact(p[1]),
+            fmt_exact(p[2])
         );
         self.vertices.insert(key, name.clone());
         name

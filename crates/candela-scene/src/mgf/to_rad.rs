@@ -3,12 +3,14 @@
 //! Radiance material (light/glow, glass/dielectric, WGMDfunc, trans, plastic, metal), faces
 //! become `polygon`s, and spheres, cylinders, cones and rings keep their Radiance primitives
 //! (`sphere`/`bubble`, `cylinder`/`tube`, `cone`/`cup`, `ring`). Tori and prisms arrive reduced
-//! by the parser (tori to cones, prisms to faces). `xf` transforms are applied to the geometry.
+//! by the parser (tori to cones, prisms to faces); faces whose vertex normals bend become
+//! Phong-smoothed triangles (`tmesh.cal`). `xf` transforms are applied to the geometry, `o`
+//! names name the primitives, and `ies` entities place `ies2rad`'s output with `!xform`.
 
 use super::context::{Material, State, Vertex};
 use super::entity::Entity;
 use super::error::{ErrorKind, MgfError};
-use super::lexer::{flt, fmt_exact as fmt_g12};
+use super::lexer::{flt, fmt_exact};
 use super::parser::Handler;
 use super::rad_color::{bright, cie_rgb, mgf_equiv, mgf_grey};
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
@@ -95,7 +97,13 @@ fn distinct_ends(a: [f64; 3], b: [f64; 3]) -> Result<(), MgfError> {
 }
 
 fn v3(out: &mut String, p: [f64; 3]) {
-    let _ = writeln!(out, "{} {} {}", fmt_g12(p[0]), fmt_g12(p[1]), fmt_g12(p[2]));
+    let _ = writeln!(
+        out,
+        "{} {} {}",
+        fmt_exact(p[0]),
+        fmt_exact(p[1]),
+        fmt_exact(p[2])
+    );
 }
 
 fn rgb_line(out: &mut String, n: usize, c: [f64; 3], extra: &[f64]) {
@@ -173,9 +181,9 @@ pub fn material_text(m: &Material, name: &str, opts: &ToRadOptions) -> Result<St
             let _ = writeln!(
                 o,
                 "5 {} {} {} {:.6} 0",
-                fmt_g12(c[0]),
-                fmt_g12(c[1]),
-                fmt_g12(c[2]),
+                fmt_exact(c[0]),
+                fmt_exact(c[1]),
+                fmt_exact(c[2]),
                 m.nr
             );
         } else {
@@ -596,10 +604,10 @@ impl ToRad {
             self.geometry,
             "\n{mat} {ty} {}s{n}\n0\n0\n4 {} {} {} {}",
             Self::object(st),
-            fmt_g12(c[0]),
-            fmt_g12(c[1]),
-            fmt_g12(c[2]),
-            fmt_g12(r.abs())
+            fmt_exact(c[0]),
+            fmt_exact(c[1]),
+            fmt_exact(c[2]),
+            fmt_exact(r.abs())
         );
         Ok(())
     }
@@ -627,7 +635,7 @@ impl ToRad {
         );
         v3(&mut self.geometry, x.point(a));
         v3(&mut self.geometry, x.point(b));
-        let _ = writeln!(self.geometry, "{}", fmt_g12(r.abs()));
+        let _ = writeln!(self.geometry, "{}", fmt_exact(r.abs()));
         Ok(())
     }
 
@@ -667,7 +675,7 @@ impl ToRad {
         );
         v3(&mut self.geometry, x.point(a));
         v3(&mut self.geometry, x.point(b));
-        let _ = writeln!(self.geometry, "{} {}", fmt_g12(r1), fmt_g12(r2));
+        let _ = writeln!(self.geometry, "{} {}", fmt_exact(r1), fmt_exact(r2));
         Ok(())
     }
 
@@ -695,7 +703,7 @@ impl ToRad {
         );
         v3(&mut self.geometry, x.point(c.p));
         v3(&mut self.geometry, x.normal(c.n));
-        let _ = writeln!(self.geometry, "{} {}", fmt_g12(r1), fmt_g12(r2));
+        let _ = writeln!(self.geometry, "{} {}", fmt_exact(r1), fmt_exact(r2));
         Ok(())
     }
 }
