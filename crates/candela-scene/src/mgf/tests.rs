@@ -242,3 +242,20 @@ fn seed_file_cabinet() {
     assert!(s.materials.contains_key("burgundy_formica"));
     assert!(p.state.objects.is_empty() && p.state.xf.is_empty());
 }
+
+#[test]
+fn ies_arguments() {
+    // the seed's room example: a translation right after the name, arrays, then `-m` first
+    let good = [
+        "ies hlrs2gna.ies -t 1.2192 2.1336 2.74 -a 5 -t 2.4384 0 0 -a 2 -t 0 2.4384 0\n",
+        "ies a.ies -m 2 -rz 90\n",
+        "ies a.ies\n",
+    ];
+    for t in good {
+        assert!(stats(t).is_ok(), "{t}");
+    }
+    assert_eq!(kind("ies a.ies -m 0\n"), ErrorKind::IllegalValue);
+    assert_eq!(kind("ies a.ies -m\n"), ErrorKind::ArgCount);
+    assert_eq!(kind("ies a.ies -t 1 2\n"), ErrorKind::ArgCount);
+    assert_eq!(kind("ies\n"), ErrorKind::ArgCount);
+}
