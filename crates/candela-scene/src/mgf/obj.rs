@@ -11,7 +11,7 @@
 //! `Ke` gives `ed` = Y(Ke) · π · 179 lm/m^2, read as radiance in W/sr/m^2 the way `rad2mgf`
 //! reads `light`. Reflectances summing above 1 are scaled down to sum to 1.
 
-use super::lexer::fmt_g12;
+use super::lexer::{fmt_exact, fmt_g12};
 use super::rad_color::rgb_cie;
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
 use std::collections::{HashMap, HashSet};
@@ -335,18 +335,18 @@ impl ObjToMgf {
             let _ = writeln!(
                 self.out,
                 "v {name} =\n\tp {} {} {}",
-                fmt_g12(p[0]),
-                fmt_g12(p[1]),
-                fmt_g12(p[2])
+                fmt_exact(p[0]),
+                fmt_exact(p[1]),
+                fmt_exact(p[2])
             );
             if let Some(n) = n {
                 let q = self.normals[n];
                 let _ = writeln!(
                     self.out,
                     "\tn {} {} {}",
-                    fmt_g12(q[0]),
-                    fmt_g12(q[1]),
-                    fmt_g12(q[2])
+                    fmt_exact(q[0]),
+                    fmt_exact(q[1]),
+                    fmt_exact(q[2])
                 );
             }
         }
