@@ -148,12 +148,14 @@ pub fn int(s: &str) -> std::result::Result<i64, ErrorKind> {
     }
 }
 
-/// `%.12g` when that reads back as the same number, else the shortest exponent form that
-/// does: coordinates a translator writes stay distinct when they were distinct.
+/// The shortest decimal that reads back as the same number (plain between 1e-5 and 1e15,
+/// else in exponent form): coordinates a translator writes stay distinct when they were.
 pub fn fmt_exact(x: f64) -> String {
-    let s = fmt_g12(x);
-    if s.parse::<f64>() == Ok(x) {
-        s
+    let a = x.abs();
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-5..1e15).contains(&a) {
+        format!("{x}")
     } else {
         format!("{x:e}")
     }
@@ -223,6 +225,28 @@ mod tests {
 
     fn reader(s: &str) -> LineReader {
         LineReader::new(Box::new(Cursor::new(s.as_bytes().to_vec())))
+    }
+
+    #[test]
+    fn exact_numbers_read_back() {
+        for x in [
+            0.0,
+            1.0,
+            -2.5,
+            0.1 + 0.2,
+            1e-7,
+            -3.0e-300,
+            1.7976931348623157e308,
+            123456789.123456789,
+            1.0 + 1e-15,
+        ] {
+            let s = fmt_exact(x);
+            assert!(is_flt(&s), "{s}");
+            assert_eq!(s.parse::<f64>().unwrap(), x, "{s}");
+        }
+        assert_eq!(fmt_exact(2.0), "2");
+        assert_eq!(fmt_exact(-0.125), "-0.125");
+        assert_eq!(fmt_exact(1e20), "1e20");
     }
 
     #[test]

@@ -14,6 +14,7 @@
 use super::lexer::{fmt_exact, fmt_g12};
 use super::rad_color::rgb_cie;
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
+use std::borrow::Cow;
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
 use std::fmt::{self, Write};
@@ -139,28 +140,36 @@ impl MtlMaterial {
     }
 }
 
-/// Continuation-joined lines with the number of their first line.
-fn logical_lines(text: &str) -> Vec<(usize, String)> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut start = 0;
-    for (i, raw) in text.lines().enumerate() {
-        if cur.is_empty() {
-            start = i + 1;
+/// Continuation-joined lines, comments removed, with the number of their first line; a line
+/// is borrowed from the text unless a backslash joined it to the next.
+fn logical_lines(text: &str) -> impl Iterator<Item = (usize, Cow<'_, str>)> {
+    let mut lines = text.lines().enumerate();
+    std::iter::from_fn(move || {
+        let mut joined: Option<String> = None;
+        let mut start = 0;
+        loop {
+            let Some((i, raw)) = lines.next() else {
+                return joined.map(|j| (start, Cow::Owned(j)));
+            };
+            if joined.is_none() {
+                start = i + 1;
+            }
+            let line = raw.split('#').next().unwrap_or("");
+            if let Some(body) = line.trim_end().strip_suffix('\\') {
+                let j = joined.get_or_insert_with(String::new);
+                j.push_str(body);
+                j.push(' ');
+                continue;
+            }
+            return Some(match joined {
+                Some(mut j) => {
+                    j.push_str(line);
+                    (start, Cow::Owned(j))
+                }
+                None => (start, Cow::Borrowed(line)),
+            });
         }
-        let line = raw.split('#').next().unwrap_or("");
-        if let Some(body) = line.trim_end().strip_suffix('\\') {
-            cur.push_str(body);
-            cur.push(' ');
-            continue;
-        }
-        cur.push_str(line);
-        out.push((start, std::mem::take(&mut cur)));
-    }
-    if !cur.is_empty() {
-        out.push((start, cur));
-    }
-    out
+    })
 }
 
 fn nums<const N: usize>(
