@@ -96,14 +96,25 @@ fn distinct_ends(a: [f64; 3], b: [f64; 3]) -> Result<(), MgfError> {
     }
 }
 
+/// Appends `x` as [`fmt_exact`] writes it, without a temporary string.
+fn push_exact(out: &mut String, x: f64) {
+    let a = x.abs();
+    let _ = if x == 0.0 {
+        write!(out, "0")
+    } else if (1e-5..1e15).contains(&a) {
+        write!(out, "{x}")
+    } else {
+        write!(out, "{x:e}")
+    };
+}
+
 fn v3(out: &mut String, p: [f64; 3]) {
-    let _ = writeln!(
-        out,
-        "{} {} {}",
-        fmt_exact(p[0]),
-        fmt_exact(p[1]),
-        fmt_exact(p[2])
-    );
+    push_exact(out, p[0]);
+    out.push(' ');
+    push_exact(out, p[1]);
+    out.push(' ');
+    push_exact(out, p[2]);
+    out.push('\n');
 }
 
 fn rgb_line(out: &mut String, n: usize, c: [f64; 3], extra: &[f64]) {
@@ -411,13 +422,13 @@ impl ToRad {
     }
 
     /// The current material's name, writing its definition when it changed.
-    fn material(&mut self, st: &State) -> Result<String, MgfError> {
-        let name = st.materials.current_name().unwrap_or("mat").to_string();
+    fn material<'s>(&mut self, st: &'s State) -> Result<&'s str, MgfError> {
+        let name = st.materials.current_name().unwrap_or("mat");
         let m = st.material();
-        if self.written.get(&name) == Some(&m.clock) {
+        if self.written.get(name) == Some(&m.clock) {
             return Ok(name);
         }
-        let text = material_text(m, &name, &self.opts)?;
+        let text = material_text(m, name, &self.opts)?;
         // every word but the name (an MGF name such as `inf` may read as a number) is a
         // keyword or a number
         let nums: Vec<f64> = text
@@ -431,7 +442,7 @@ impl ToRad {
         } else {
             self.geometry.push_str(&text);
         }
-        self.written.insert(name.clone(), m.clock);
+        self.written.insert(name.to_string(), m.clock);
         Ok(name)
     }
 
@@ -747,6 +758,20 @@ impl Handler for ToRad {
             Entity::Ring => self.ring(st, args),
             Entity::Ies => self.ies(st, args),
             _ => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coordinates_written_as_fmt_exact() {
+        for x in [0.0, -1.5, 0.1 + 0.2, 3e-9, 2e17, -7.25e300] {
+            let mut s = String::new();
+            push_exact(&mut s, x);
+            assert_eq!(s, fmt_exact(x));
         }
     }
 }
