@@ -465,9 +465,9 @@ impl ToRad {
                 Flatness::Flat => {}
                 Flatness::Bent | Flatness::ReversedBent => {
                     let inv = reverse ^ (f == Flatness::ReversedBent);
-                    self.smooth_triangle(st, &mat, [verts[0], verts[1], verts[2]], inv)?;
+                    self.smooth_triangle(st, mat, [verts[0], verts[1], verts[2]], inv)?;
                     if verts.len() == 4 {
-                        self.smooth_triangle(st, &mat, [verts[2], verts[3], verts[0]], inv)?;
+                        self.smooth_triangle(st, mat, [verts[2], verts[3], verts[0]], inv)?;
                     }
                     return Ok(());
                 }
