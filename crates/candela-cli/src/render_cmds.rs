@@ -136,10 +136,21 @@ pub fn load_scene(
     text: Option<&str>,
     embedded: Vec<(String, String)>,
 ) -> Result<Scene> {
+    load_scene_bands(a, text, embedded, None)
+}
+
+/// As [`load_scene`], in spectral band mode when `bands` is given.
+pub fn load_scene_bands(
+    a: &SceneArgs,
+    text: Option<&str>,
+    embedded: Vec<(String, String)>,
+    bands: Option<[f64; 3]>,
+) -> Result<Scene> {
     let colour = ColourChoice {
         space: a.space.clone(),
         illuminant: a.illuminant.clone(),
         daylight: a.sky.is_some(),
+        bands,
     };
     let opts = LoadOptions {
         nqcdivs: a.nqcdivs,
@@ -153,6 +164,9 @@ pub fn load_scene(
         scene.set_sky(make_sky(a, kind)?);
     }
     scene.finish();
+    if bands.is_some_and(|b| b[0] > 380.0) {
+        return Ok(scene); // warnings were printed for the first band
+    }
     for w in &scene.stats.warnings {
         eprintln!("candela: warning: {w}");
     }
@@ -225,6 +239,11 @@ pub struct RenderArgs {
     /// (--spp stays the most). (`--time` is the sky's clock time.)
     #[arg(long)]
     pub time_limit: Option<f64>,
+    /// Full spectral rendering: 41 wavelengths from 380 to 780 nm, three per pass through
+    /// the renderer, added up with the CIE 1931 colour-matching functions (the reference
+    /// for the RGB modes; 14 times the work). Not with --denoise.
+    #[arg(long)]
+    pub spectral: bool,
     /// Filter the Monte Carlo noise (edge-avoiding à-trous wavelets guided by albedo,
     /// normal and depth); the unfiltered picture goes to OUT with `_raw` added.
     #[arg(long)]
@@ -305,24 +324,12 @@ pub fn render_with_progress(
 
 /// Runs `candela render`.
 pub fn run_render(a: RenderArgs) -> Result<()> {
+    if a.spectral {
+        return run_spectral(a);
+    }
     let scene = load_scene(&a.scene, None, Vec::new())?;
-    let view = parse_view(&a.view_words, None)?;
-    let proj = view.projection()?;
-    let (w, h) = candela_render::render::fit_resolution(proj.v_size / proj.h_size, a.x, a.y);
-    let opts = RenderOptions {
-        width: w,
-        height: h,
-        view,
-        spp: a.spp,
-        noise: a.noise,
-        seed: a.scene.seed,
-        settings: Settings {
-            max_bounces: a.scene.bounces,
-            ..Settings::default()
-        },
-        time_limit: a.time_limit,
-        denoise: a.denoise,
-    };
+    let opts = options_of(&a)?;
+    let (w, h) = (opts.width, opts.height);
     if !a.quiet {
         print_scene(&scene);
     }
@@ -342,6 +349,95 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
     }
     if !a.quiet {
         report(&s, &img, &a.output);
+    }
+    Ok(())
+}
+
+/// Render options from the command line for a view.
+fn options_of(a: &RenderArgs) -> Result<RenderOptions> {
+    let view = parse_view(&a.view_words, None)?;
+    let proj = view.projection()?;
+    let (w, h) = candela_render::render::fit_resolution(proj.v_size / proj.h_size, a.x, a.y);
+    Ok(RenderOptions {
+        width: w,
+        height: h,
+        view,
+        spp: a.spp,
+        noise: a.noise,
+        seed: a.scene.seed,
+        settings: Settings {
+            max_bounces: a.scene.bounces,
+            ..Settings::default()
+        },
+        time_limit: a.time_limit,
+        denoise: a.denoise,
+    })
+}
+
+/// `candela render --spectral`: the picture as the sum over 41 wavelengths.
+fn run_spectral(a: RenderArgs) -> Result<()> {
+    use candela_render::colour::{band_triples, cmf_at};
+    if a.denoise {
+        bail!("--spectral renders the reference without filtering; leave out --denoise");
+    }
+    let mut opts = options_of(&a)?;
+    let triples = band_triples();
+    opts.time_limit = a.time_limit.map(|t| t / triples.len() as f64);
+    let spec = WriteSpec::for_path(&a.output, None, None)?;
+    let n = (opts.width * opts.height) as usize;
+    let mut xyz = vec![[0f64; 3]; n];
+    let t0 = Instant::now();
+    let mut samples = 0u64;
+    for (k, b) in triples.iter().enumerate() {
+        let scene = load_scene_bands(&a.scene, None, Vec::new(), Some(*b))?;
+        if k == 0 && !a.quiet {
+            print_scene(&scene);
+        }
+        if !a.quiet {
+            eprintln!("band {}/{}: {:?} nm", k + 1, triples.len(), b);
+        }
+        let r = render_with_progress(&scene, &opts, a.quiet)?;
+        samples += r.rendered.total_samples;
+        let cmf = b.map(cmf_at);
+        for (acc, px) in xyz.iter_mut().zip(r.rendered.image.data().chunks_exact(3)) {
+            for c in 0..3 {
+                for (k3, a3) in acc.iter_mut().enumerate() {
+                    *a3 += px[c] as f64 * cmf[c][k3];
+                }
+            }
+        }
+        if r.rendered.stopped {
+            bail!(
+                "stopped during band {}: a spectral picture needs every band",
+                k + 1
+            );
+        }
+    }
+    let m = candela_color::RgbSpace::srgb().from_xyz_matrix();
+    let mut img = candela_image::Image::new(opts.width, opts.height, candela_image::Channels::Rgb)?;
+    img.colorimetry = candela_image::Colorimetry::srgb();
+    img.view = Some(opts.view.to_view_string());
+    for (px, v) in img.data_mut().chunks_exact_mut(3).zip(&xyz) {
+        let o = m.apply(*v);
+        px.copy_from_slice(&[o[0] as f32, o[1] as f32, o[2] as f32]);
+    }
+    img.header.push(format!(
+        "{} --spectral",
+        provenance("render", &a.scene, &opts)
+    ));
+    candela_image::io::write(&a.output, &img, &spec)?;
+    if !a.quiet {
+        let secs = t0.elapsed().as_secs_f64();
+        let lum = img.luminance_values()?;
+        let mean = lum.iter().sum::<f64>() / lum.len() as f64 * img.cd_per_unit();
+        eprintln!(
+            "wrote {} (spectral, 41 wavelengths): {} x {}, {:.1} s ({:.2} M samples/s), mean luminance {mean:.4} cd/m^2",
+            a.output.display(),
+            img.width(),
+            img.height(),
+            secs,
+            samples as f64 / secs / 1e6
+        );
     }
     Ok(())
 }

@@ -99,8 +99,8 @@ pub fn face_holes(args: &[&str]) -> std::result::Result<Vec<String>, ErrorKind> 
     Ok(out)
 }
 
-/// Checks `ies file [-m mult] [xf...]` (the multiplier must come first; a `-t` after the
-/// file name is the transform's translation, as in the seed's examples).
+/// Checks `ies pathname [-m multiplier] [transform]` (seed App. B, `ies`): `-t` after the
+/// name is the transform's translation, as in the seed's room example.
 pub fn check_ies(args: &[&str]) -> std::result::Result<(), ErrorKind> {
     if args.len() < 2 {
         return Err(ErrorKind::ArgCount);
