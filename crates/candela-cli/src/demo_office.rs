@@ -2,7 +2,9 @@
 //! tone-mapped with histogram adjustment and human vision (seed App. F), shown in false
 //! colour, and its work-plane illuminance computed on a grid.
 
-use crate::render_cmds::{load_scene, print_scene, render_with_progress, trace_points, SceneArgs};
+use crate::render_cmds::{
+    load_scene, luminous, print_scene, read_points, render_with_progress, trace_points, SceneArgs,
+};
 use anyhow::{Context, Result};
 use candela_image::io::{self, WriteSpec};
 use candela_render::math::V3;
@@ -161,13 +163,9 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
     );
 
     // Work-plane illuminance.
-    let pts = workplane_points()?;
+    let pts = read_points(WORKPLANE.as_bytes(), "workplane.pts")?;
     let irr = trace_points(&scene, &pts, true, s.grid_spp, 1, 8);
-    let y = candela_color::RgbSpace::srgb().to_xyz_matrix().0[1];
-    let lux: Vec<f64> = irr
-        .iter()
-        .map(|v| 179.0 * (y[0] * v[0] as f64 + y[1] * v[1] as f64 + y[2] * v[2] as f64))
-        .collect();
+    let lux: Vec<f64> = irr.into_iter().map(luminous).collect();
     let mut text = String::from("# x y z lux (work plane, 0.75 m, candela trace -I)\n");
     for ((p, _), l) in pts.iter().zip(&lux) {
         text.push_str(&format!("{:.2} {:.2} {:.2} {l:.1}\n", p.x, p.y, p.z));
@@ -177,27 +175,6 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
     print!("{}", workplane_report(&pts, &lux));
     eprintln!("wrote {}", tpath.display());
     Ok(())
-}
-
-fn workplane_points() -> Result<Vec<(V3, V3)>> {
-    let mut pts = Vec::new();
-    for (n, line) in WORKPLANE.lines().enumerate() {
-        let t = line.trim();
-        if t.is_empty() || t.starts_with('#') {
-            continue;
-        }
-        let v: Vec<f64> = t
-            .split_whitespace()
-            .map(|w| w.parse::<f64>())
-            .collect::<Result<_, _>>()
-            .with_context(|| format!("workplane.pts:{}", n + 1))?;
-        anyhow::ensure!(v.len() == 6, "workplane.pts:{}: expected 6 numbers", n + 1);
-        pts.push((
-            V3::from_f64([v[0], v[1], v[2]]),
-            V3::from_f64([v[3], v[4], v[5]]).normalized(),
-        ));
-    }
-    Ok(pts)
 }
 
 /// The work-plane statistics as printed: min, mean, max, uniformity, and a map of the

@@ -557,8 +557,9 @@ pub struct TraceArgs {
     pub spp: u32,
 }
 
-/// Parses trace input lines.
-fn read_points(input: impl BufRead) -> Result<Vec<(V3, V3)>> {
+/// Parses trace input lines (`x y z dx dy dz`; blank lines and `#` comments skipped);
+/// errors name `source` and the line.
+pub fn read_points(input: impl BufRead, source: &str) -> Result<Vec<(V3, V3)>> {
     let mut pts = Vec::new();
     for (n, line) in input.lines().enumerate() {
         let line = line?;
@@ -570,16 +571,16 @@ fn read_points(input: impl BufRead) -> Result<Vec<(V3, V3)>> {
             .split_whitespace()
             .map(|w| w.parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| anyhow::anyhow!("stdin:{}: not six numbers: {t:?}", n + 1))?;
+            .map_err(|_| anyhow::anyhow!("{source}:{}: not six numbers: {t:?}", n + 1))?;
         if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
             bail!(
-                "stdin:{}: expected `x y z dx dy dz` (finite), got {t:?}",
+                "{source}:{}: expected `x y z dx dy dz` (finite), got {t:?}",
                 n + 1
             );
         }
         let d = V3::from_f64([v[3], v[4], v[5]]);
         if d.length() == 0.0 {
-            bail!("stdin:{}: zero direction", n + 1);
+            bail!("{source}:{}: zero direction", n + 1);
         }
         pts.push((V3::from_f64([v[0], v[1], v[2]]), d.normalized()));
     }
@@ -624,13 +625,20 @@ pub fn trace_points(
         .collect()
 }
 
+/// The luminous value (cd/m² of radiance, lux of irradiance) of a linear sRGB value in
+/// Radiance units.
+pub fn luminous(v: [f32; 3]) -> f64 {
+    let y = candela_color::RgbSpace::srgb().to_xyz_matrix().0[1];
+    179.0 * (y[0] * v[0] as f64 + y[1] * v[1] as f64 + y[2] * v[2] as f64)
+}
+
 /// Runs `candela trace`.
 pub fn run_trace(a: TraceArgs) -> Result<()> {
     if a.spp == 0 {
         bail!("--spp must be at least 1");
     }
     let scene = load_scene(&a.scene, None, Vec::new())?;
-    let pts = read_points(std::io::stdin().lock())?;
+    let pts = read_points(std::io::stdin().lock(), "stdin")?;
     let values = trace_points(
         &scene,
         &pts,
@@ -640,11 +648,9 @@ pub fn run_trace(a: TraceArgs) -> Result<()> {
         a.scene.bounces,
     );
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let y = candela_color::RgbSpace::srgb().to_xyz_matrix().0[1];
     for v in values {
         if a.lux {
-            let lum = 179.0 * (y[0] * v[0] as f64 + y[1] * v[1] as f64 + y[2] * v[2] as f64);
-            writeln!(out, "{lum:.6e}")?;
+            writeln!(out, "{:.6e}", luminous(v))?;
         } else {
             writeln!(out, "{:.6e}\t{:.6e}\t{:.6e}", v[0], v[1], v[2])?;
         }

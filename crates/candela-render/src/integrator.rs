@@ -3,7 +3,7 @@
 //! as filters that neither count as bounces nor break MIS (light sampled through a
 //! window and light found through it by the path agree).
 
-use crate::material::{Interface, Material};
+use crate::material::Material;
 use crate::math::{offset_origin, Ray, V3};
 use crate::sampler::Sampler;
 use crate::scene::Scene;
@@ -108,17 +108,7 @@ pub fn radiance_and_features(
 /// `rtrace -I` computes it: π times the radiance a white Lambertian surface there
 /// would reflect.
 pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settings) -> V3 {
-    let white = Material::new(
-        "irradiance",
-        V3::ONE,
-        V3::ZERO,
-        V3::ZERO,
-        0.0,
-        V3::ZERO,
-        0.0,
-        Interface::Surface,
-        V3::ZERO,
-    );
+    let white = Material::lambertian("irradiance", V3::ONE);
     let mut st = PathState {
         first: None,
         want_features: false,

@@ -84,11 +84,11 @@ impl Material {
         }
     }
 
-    /// A black, non-scattering material.
-    pub fn black(name: &str) -> Material {
+    /// A Lambertian reflector of reflectance `rd`.
+    pub fn lambertian(name: &str, rd: V3) -> Material {
         Material::new(
             name,
-            V3::ZERO,
+            rd,
             V3::ZERO,
             V3::ZERO,
             0.0,
@@ -97,6 +97,11 @@ impl Material {
             Interface::Surface,
             V3::ZERO,
         )
+    }
+
+    /// A black, non-scattering material.
+    pub fn black(name: &str) -> Material {
+        Material::lambertian(name, V3::ZERO)
     }
 
     /// Does any component scatter along a continuous (non-delta) lobe, so that light

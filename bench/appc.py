@@ -1,0 +1,202 @@
+"""Seed App. C reproduced with the renderer: the test room (Macbeth Neutral.8 ceiling,
+floor and far wall, red left wall, blue right wall, blue-flower near wall, a green plastic
+sphere with 5 % specular, a polished gold sphere; a 2856 K tungsten source on the left and a
+cool-white fluorescent (CIE F2) on the right, equal lumens) rendered
+
+* full spectral (`candela render --spectral`, 41 wavelengths 380-780 nm) as the reference,
+* in XYZ, sRGB and Sharp RGB, naively (reflectances under equal energy, `--illuminant E`)
+  and prefiltered for the dominant source (`--illuminant A` or `F2`),
+
+for tungsten only, fluorescent only and both, and prints the CIE 1994 ΔE* percentiles
+(50th, 98th) per case as the seed's Table 1, writing docs/spectral_table.md.
+
+Usage: .venv/bin/python bench/appc.py [--size N] [--spp N] [--out DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+CANDELA = os.environ.get("CANDELA_BIN", str(ROOT / "target/release/candela"))
+WL = np.arange(380, 781, 10)
+
+# Gold at normal incidence from its complex index (Johnson & Christy 1972 values,
+# R = ((n-1)^2 + k^2) / ((n+1)^2 + k^2)), tabulated every 20 nm from 380 nm.
+GOLD_NK = [(1.69, 1.87), (1.64, 1.92), (1.52, 1.90), (1.43, 1.86), (1.24, 1.79), (0.85, 1.90),
+           (0.47, 2.33), (0.31, 2.69), (0.23, 2.97), (0.19, 3.23), (0.16, 3.45), (0.15, 3.70),
+           (0.14, 3.94), (0.13, 4.16), (0.13, 4.38), (0.14, 4.59), (0.16, 4.80), (0.17, 5.00),
+           (0.18, 5.20), (0.19, 5.40), (0.20, 5.60)]
+
+
+def colorchecker() -> dict[str, np.ndarray]:
+    path = ROOT / "crates/candela-color/data/colorchecker_ohta.csv"
+    rows = [r for r in csv.reader(l for l in open(path) if not l.startswith("#"))]
+    head, data = rows[0], np.array(rows[1:], float)
+    out = {}
+    for j, name in enumerate(head[1:], 1):
+        out[name.split("_(")[0]] = np.interp(WL, data[:, 0], data[:, j])
+    return out
+
+
+def cmf() -> np.ndarray:
+    path = ROOT / "crates/candela-color/data/cie1931_2deg.csv"
+    rows = np.array([r for r in csv.reader(l for l in open(path) if not l.startswith("#")
+                                           and not l[0].isalpha())], float)
+    return np.stack([np.interp(WL, rows[:, 0], rows[:, k]) for k in (1, 2, 3)], 1)
+
+
+def f2() -> np.ndarray:
+    path = ROOT / "crates/candela-color/data/cie_f_illuminants.csv"
+    rows = [r for r in csv.reader(l for l in open(path) if not l.startswith("#"))]
+    head, data = rows[0], np.array(rows[1:], float)
+    j = [h.upper() for h in head].index("F2")
+    return np.interp(WL, data[:, 0], data[:, j])
+
+
+def cspec(v: np.ndarray) -> str:
+    v = np.clip(v, 0, None)
+    v = v / v.max()
+    return "cspec 380 780 " + " ".join(f"{x:.4f}" for x in v)
+
+
+def scene(lights: str) -> str:
+    cc = colorchecker()
+    ybar = cmf()[:, 1]
+    lum = lambda r: float((r * ybar).sum() / ybar.sum())   # Y under equal energy
+    nk = np.array(GOLD_NK)
+    gwl = np.arange(380, 781, 20)
+    n, k = np.interp(WL, gwl, nk[:, 0]), np.interp(WL, gwl, nk[:, 1])
+    gold = ((n - 1) ** 2 + k ** 2) / ((n + 1) ** 2 + k ** 2)
+    mats = {"neutral": cc["neutral_8"], "red": cc["red"], "blue": cc["blue"],
+            "flower": cc["blue_flower"], "green": cc["green"]}
+    out = ["# App. C test room, 4 x 4 x 3 m, z up; written by bench/appc.py"]
+    for name, r in mats.items():
+        out += [f"m {name} =", "\tc", f"\t\t{cspec(r)}", f"\trd {lum(r):.4f}"]
+    g = cc["green"]
+    out += ["m green_plastic =", "\tc", f"\t\t{cspec(g)}", f"\trd {0.95 * lum(g):.4f}",
+            "\tc", "\trs 0.05 0"]
+    out += ["m gold =", "\tc", f"\t\t{cspec(gold)}", f"\trs {lum(gold):.4f} 0"]
+    # Two ceiling lamps of 2000 lm each (0.4 x 0.4 m): tungsten (CIE A as a 2856 K black
+    # body) on the left, cool white fluorescent F2 on the right.
+    a_spec = 1 / (WL * 1e-9) ** 5 / (np.exp(1.4388e-2 / (WL * 1e-9 * 2856)) - 1)
+    lamp = {"tung": a_spec, "fluor": f2()}
+    ed = 2000 / 0.16
+    for name, s in lamp.items():
+        on = lights in (name, "both")
+        out += [f"m lamp_{name} =", "\tc", f"\t\t{cspec(s)}", f"\ted {ed if on else 0:.1f}",
+                "\tc", f"\trd {0.0 if on else 0.8}"]
+    pts = {}
+
+    def v(nm, x, y, z):
+        pts[nm] = True
+        out.extend([f"v {nm} =", f"\tp {x} {y} {z}"])
+
+    for nm, (x, y, z) in {"a": (0, 0, 0), "b": (4, 0, 0), "c": (4, 4, 0), "d": (0, 4, 0),
+                          "e": (0, 0, 3), "f": (4, 0, 3), "g": (4, 4, 3), "h": (0, 4, 3)}.items():
+        v(nm, x, y, z)
+    out += ["m neutral", "f a b c d", "f e h g f", "f c g h d",
+            "m red", "f d h e a", "m blue", "f b f g c", "m flower", "f a e f b"]
+    for name, x0 in (("tung", 0.8), ("fluor", 2.8)):
+        v(f"{name}1", x0, 1.8, 2.99), v(f"{name}2", x0 + 0.4, 1.8, 2.99)
+        v(f"{name}3", x0 + 0.4, 2.2, 2.99), v(f"{name}4", x0, 2.2, 2.99)
+        out += [f"m lamp_{name}", f"f {name}1 {name}4 {name}3 {name}2"]
+    v("s1", 1.4, 2.6, 0.6), v("s2", 2.7, 2.4, 0.7)
+    out += ["m green_plastic", "sph s1 0.6", "m gold", "sph s2 0.7"]
+    return "\n".join(out) + "\n"
+
+
+def render(mgf: Path, out: Path, size: int, spp: int, extra: list[str]) -> np.ndarray:
+    cmd = [CANDELA, "render", str(mgf), "-o", str(out), "-x", str(size), "-y", str(size),
+           "--spp", str(spp), "-q", "-vp", "2", "0.3", "1.5", "-vd", "0", "1", "-0.05",
+           "-vh", "75", "-vv", "75", "--bounces", "8", "--seed", "3", *extra]
+    subprocess.run(cmd, check=True)
+    pfm = out.with_suffix(".pfm")
+    subprocess.run([CANDELA, "convert", str(out), str(pfm), "--primaries", "xyz"], check=True)
+    b = pfm.read_bytes()
+    parts = b.split(b"\n", 3)
+    w, h = map(int, parts[1].split())
+    scale = float(parts[2])
+    a = np.frombuffer(parts[3], "<f4" if scale < 0 else ">f4").reshape(h, w, 3)
+    return a[::-1].astype(np.float64)
+
+
+def lab(xyz: np.ndarray, white: np.ndarray) -> np.ndarray:
+    t = xyz / white
+    f = np.where(t > (6 / 29) ** 3, np.cbrt(t), t / (3 * (6 / 29) ** 2) + 4 / 29)
+    return np.stack([116 * f[..., 1] - 16, 500 * (f[..., 0] - f[..., 1]),
+                     200 * (f[..., 1] - f[..., 2])], -1)
+
+
+def de94(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    dl = a[..., 0] - b[..., 0]
+    c1 = np.hypot(a[..., 1], a[..., 2])
+    c2 = np.hypot(b[..., 1], b[..., 2])
+    dc = c1 - c2
+    dh2 = np.maximum((a[..., 1] - b[..., 1]) ** 2 + (a[..., 2] - b[..., 2]) ** 2 - dc ** 2, 0)
+    return np.sqrt(dl ** 2 + (dc / (1 + 0.045 * c1)) ** 2 + dh2 / (1 + 0.015 * c1) ** 2)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--size", type=int, default=96)
+    ap.add_argument("--spp", type=int, default=256)
+    ap.add_argument("--out", default="out/appc")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = {"tung": [("naive", "E"), ("prefilt", "A")],
+             "fluor": [("naive", "E"), ("prefilt", "F2")],
+             "both": [("naive", "E"), ("prefilt tung", "A"), ("prefilt fluor", "F2")]}
+    rows = []
+    for lights, methods in cases.items():
+        mgf = out / f"room_{lights}.mgf"
+        mgf.write_text(scene(lights))
+        print(f"{lights}: spectral reference ...", file=sys.stderr, flush=True)
+        ref = render(mgf, out / f"{lights}_spectral.hdr", args.size, args.spp, ["--spectral"])
+        y = ref[..., 1]
+        top = y >= np.percentile(y, 99)
+        white = ref[top].mean(0)
+        white = white / white[1] * np.percentile(y, 99)
+        lab_ref = lab(ref, white)
+        for method, illum in methods:
+            cells = []
+            for space in ("xyz", "srgb", "sharp"):
+                img = render(mgf, out / f"{lights}_{method.replace(' ', '_')}_{space}.hdr",
+                             args.size, args.spp, ["--space", space, "--illuminant", illum])
+                d = de94(lab(img, white), lab_ref)
+                cells += [np.percentile(d, 50), np.percentile(d, 98)]
+                print(f"  {lights} {method} {space}: {cells[-2]:.1f} {cells[-1]:.1f}",
+                      file=sys.stderr, flush=True)
+            rows.append((lights, method, cells))
+    avg = np.mean([r[2] for r in rows], 0)
+    seed = {("tung", "naive"): [10.4, 45.9, 4.8, 15.4, 0.8, 5.1],
+            ("tung", "prefilt"): [2.3, 5.7, 0.6, 1.5, 0.5, 0.9],
+            ("fluor", "naive"): [6.1, 32.0, 5.8, 39.2, 1.1, 6.0],
+            ("fluor", "prefilt"): [2.0, 6.6, 0.4, 1.2, 0.4, 0.8],
+            ("both", "naive"): [5.6, 31.6, 4.5, 21.5, 0.6, 2.8],
+            ("both", "prefilt tung"): [4.9, 15.1, 0.5, 2.0, 0.7, 2.2],
+            ("both", "prefilt fluor"): [4.8, 55.1, 0.6, 6.5, 0.7, 8.6]}
+    lines = ["| lighting | method | XYZ 50 % | XYZ 98 % | sRGB 50 % | sRGB 98 % | Sharp 50 % | Sharp 98 % |",
+             "|---|---|---|---|---|---|---|---|"]
+    for lights, method, cells in rows:
+        s = seed[(lights, method)]
+        lines.append(f"| {lights} | {method} | " + " | ".join(
+            f"{c:.1f} ({t})" for c, t in zip(cells, s)) + " |")
+    lines.append("| average | | " + " | ".join(
+        f"{c:.1f} ({t})" for c, t in zip(avg, [5.7, 27.4, 2.8, 12.5, 0.7, 3.8])) + " |")
+    table = "\n".join(lines)
+    print(table)
+    (ROOT / "docs/spectral_table.md").write_text(
+        f"<!-- bench/appc.py --size {args.size} --spp {args.spp}; seed Table 1 in parentheses -->\n"
+        + table + "\n")
+
+
+if __name__ == "__main__":
+    main()
