@@ -68,6 +68,8 @@ struct PathState {
     travelled: f32,
     l: V3,
     beta: V3,
+    /// Product of the scalar albedos met (drives Russian roulette).
+    beta_scalar: f32,
     bounces: u32,
     panes: u32,
     prev_p: V3,
@@ -94,6 +96,7 @@ pub fn radiance_and_features(
         travelled: 0.0,
         l: V3::ZERO,
         beta: V3::ONE,
+        beta_scalar: 1.0,
         bounces: 0,
         panes: 0,
         prev_p: ray.o,
@@ -115,6 +118,7 @@ pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settin
         travelled: 0.0,
         l: V3::ZERO,
         beta: V3::ONE,
+        beta_scalar: 1.0,
         bounces: 0,
         panes: 0,
         prev_p: p,
@@ -268,12 +272,16 @@ fn scatter(
         st.prev_pdf = b.pdf;
         st.prev_delta = b.delta;
         st.bounces += 1;
+        st.beta_scalar *= m.albedo().min(1.0);
         if st.bounces > s.roulette_from {
-            let q = st.beta.max_component().min(0.95);
+            // The survival probability follows the scalar albedos along the path, not
+            // the colour, so that all spaces and bands take the same decisions.
+            let q = st.beta_scalar.clamp(0.05, 0.95);
             if rr >= q {
                 return None;
             }
             st.beta = st.beta / q;
+            st.beta_scalar /= q;
         }
     }
     Some(Ray::new(offset_origin(v.p, v.ng, b.wi), b.wi))

@@ -358,6 +358,12 @@ fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
     }
     scene.triangles = c.triangles;
     scene.spheres = c.spheres;
+    // Emitted flux per unit area in Radiance watts (ed / 179), by material.
+    let raw_ed: Vec<f32> = c
+        .materials
+        .iter()
+        .map(|(_, m)| (m.ed.max(0.0) / WHITE_EFFICACY) as f32)
+        .collect();
     // Emitting primitives.
     for (i, t) in scene.triangles.iter().enumerate() {
         let m = &scene.materials[t.material as usize];
@@ -365,7 +371,8 @@ fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
             scene.emitters.push(Emitter {
                 shape: Shape::Triangle(i as u32),
                 profile: Profile::Uniform(m.emission),
-                power: std::f32::consts::PI * m.emission.average() * t.area(),
+                // Luminous power (colour-independent, so band renders pick alike).
+                power: raw_ed[t.material as usize] * t.area(),
             });
         }
     }
@@ -376,10 +383,10 @@ fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
                 shape: Shape::Sphere(i as u32),
                 profile: Profile::Uniform(m.emission),
                 power: 4.0
-                    * std::f32::consts::PI.powi(2)
+                    * std::f32::consts::PI
                     * s.radius
                     * s.radius
-                    * m.emission.average(),
+                    * raw_ed[s.material as usize],
             });
         }
     }
@@ -428,6 +435,7 @@ fn convert_material(name: &str, m: &candela_scene::mgf::Material, setup: &Colour
         interface,
         emission,
     )
+    .with_scalar_weights([m.rd, m.td, m.rs, m.ts].map(|v| v as f32))
 }
 
 /// The luminous opening of a luminaire in its own frame (metres, z = 0, facing −z) as a

@@ -42,6 +42,8 @@ pub struct Material {
     pub emission: V3,
     /// Selection weights of the components rd, td, rs, ts (sum 1, or all zero).
     weights: [f32; 4],
+    /// Total scalar albedo (rd + td + rs + ts), for Russian roulette.
+    albedo: f32,
 }
 
 /// Weight for component selection: the mean reflectance.
@@ -81,7 +83,32 @@ impl Material {
             interface,
             emission,
             weights,
+            albedo: total,
         }
+    }
+
+    /// Chooses components by the material's scalar (luminous) values instead of the
+    /// means of its colours, so that every rendering space and every spectral band
+    /// makes the same random decisions and follows the same paths (App. C compares
+    /// renders of the same paths).
+    pub fn with_scalar_weights(mut self, w: [f32; 4]) -> Material {
+        let w = w.map(|x| x.max(0.0));
+        let total: f32 = w.iter().sum();
+        let present = [self.rd, self.td, self.rs, self.ts].map(|c| !c.is_black());
+        if total > 0.0 {
+            self.weights = [0, 1, 2, 3].map(|k| if present[k] { w[k] / total } else { 0.0 });
+            let t: f32 = self.weights.iter().sum();
+            if t > 0.0 {
+                self.weights = self.weights.map(|x| x / t);
+            }
+            self.albedo = total;
+        }
+        self
+    }
+
+    /// Total scalar albedo.
+    pub fn albedo(&self) -> f32 {
+        self.albedo
     }
 
     /// A Lambertian reflector of reflectance `rd`.
