@@ -102,6 +102,23 @@ impl Scene {
         bounds.extend(self.spheres.iter().map(Sphere::bounds));
         self.bounds = bounds.iter().copied().reduce(Aabb::union);
         self.bvh = Bvh::build(&bounds);
+        // Store triangles in leaf order, so that a leaf's triangles share cache lines.
+        let n_tri = self.triangles.len();
+        let mut new_of_old = vec![0u32; n_tri];
+        let mut in_order = Vec::with_capacity(n_tri);
+        for id in self.bvh.order.iter_mut() {
+            if (*id as usize) < n_tri {
+                new_of_old[*id as usize] = in_order.len() as u32;
+                in_order.push(self.triangles[*id as usize]);
+                *id = new_of_old[*id as usize];
+            }
+        }
+        self.triangles = in_order;
+        for e in &mut self.emitters {
+            if let Shape::Triangle(i) = &mut e.shape {
+                *i = new_of_old[*i as usize];
+            }
+        }
         self.tri_emitter = vec![NONE; self.triangles.len()];
         self.sphere_emitter = vec![NONE; self.spheres.len()];
         for (k, e) in self.emitters.iter().enumerate() {
