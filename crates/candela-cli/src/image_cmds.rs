@@ -221,6 +221,15 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
     )?;
     spec.auto_exposure = args.auto_exposure;
     spec.quality = args.quality;
+    if target.is_some() && spec.format == candela_image::io::Format::Pfm {
+        // PFM has no field for primaries: honour the explicit request and say so.
+        spec.keep_primaries = true;
+        eprintln!(
+            "candela convert: PFM cannot record primaries; {} holds {} values (PFM readers assume sRGB)",
+            args.output.display(),
+            args.primaries.as_deref().unwrap_or("xyz")
+        );
+    }
 
     // Radiance to Radiance streams scanline by scanline: memory stays proportional to the
     // width, so pictures larger than memory convert.

@@ -152,3 +152,30 @@ fn radiance_pipes_through_stdin_and_stdout() {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["exposure"], 2.0);
 }
+
+#[test]
+fn pfm_with_explicit_primaries_holds_those_values() {
+    // PFM records no primaries; `--primaries xyz` must still give XYZ values (the
+    // writer's default is to convert to the sRGB PFM readers assume).
+    let d = scratch("pfm-xyz");
+    let hdr = d.join("a.hdr");
+    write_test_hdr(&hdr);
+    let (srgb, xyz) = (d.join("s.pfm"), d.join("x.pfm"));
+    assert!(candela(&["convert", p(&hdr), p(&srgb)]).status.success());
+    let r = candela(&["convert", p(&hdr), p(&xyz), "--primaries", "xyz"]);
+    assert!(r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("cannot record primaries"));
+    let px = |f: &Path| {
+        let (img, _) = candela_image::pfm::decode(&std::fs::read(f).unwrap()).unwrap();
+        img.rgb(5, 5)
+    };
+    let (s, x) = (px(&srgb), px(&xyz));
+    let m = candela_color::RgbSpace::srgb().to_xyz_matrix();
+    let want = m.apply([s[0] as f64, s[1] as f64, s[2] as f64]);
+    for k in 0..3 {
+        assert!(
+            (x[k] as f64 - want[k]).abs() < 1e-4 * want[k].abs().max(1e-3),
+            "{x:?} vs {want:?}"
+        );
+    }
+}

@@ -199,6 +199,10 @@ pub struct WriteSpec {
     pub auto_exposure: bool,
     /// JPEG quality 1..100.
     pub quality: Option<u8>,
+    /// Write the values in the image's own primaries even where the format cannot
+    /// record them (PFM), instead of converting to sRGB, which such readers assume: for
+    /// an explicit request such as `candela convert --primaries xyz out.pfm`.
+    pub keep_primaries: bool,
 }
 
 impl WriteSpec {
@@ -347,7 +351,7 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
                 img,
                 &pfm::WriteOptions {
                     endian,
-                    ..Default::default()
+                    convert_to_srgb: !spec.keep_primaries,
                 },
             )
         }
