@@ -1,0 +1,330 @@
+"""Render conformance against Mitsuba 3: the seed's App. C test room (bench/appc.py).
+
+The room (both lamps on) is built twice: as MGF for `candela render` (bench/appc.py's
+`scene("both")`) and as a Mitsuba 3 scene dict for `mi.load_dict` in a spectral variant
+(`llvm_ad_spectral` when its JIT works, else `scalar_spectral`):
+
+* geometry: the six walls as `rectangle`s facing into the room, the two 0.4 x 0.4 m
+  ceiling lamps as `rectangle`s facing down (area emitters, front side only, as MGF's `ed`),
+  the two `sphere`s;
+* materials: `diffuse` with the MGF reflectance spectra at 380..780 nm every 10 nm (MGF's
+  `rd` is the luminous reflectance under equal energy, which the appc spectra already have);
+  the green plastic sphere as a `blendbsdf` of 0.95 `diffuse` (green) and 0.05 of a perfect
+  mirror (`conductor`, material `none`), which is MGF's `rd 0.95 Y(green)` + `rs 0.05 0`
+  without Fresnel (Mitsuba's `plastic` would add a Fresnel-weighted coating); the gold sphere
+  as a `conductor` with material `none` and `specular_reflectance` = the gold spectrum (MGF
+  `rs Y(gold) 0` in the gold colour: a mirror with that reflectance at every angle);
+* emitters: `area` with the lamp spectra scaled so that their luminance is MGF's ed / pi
+  cd/m^2, i.e. Y = ed / (pi 179) in candela's W/sr/m^2 (Mitsuba's Y is the integral of
+  L(lambda) ybar(lambda) over the integral of ybar, 360..830 nm, with L linear between the
+  10 nm points);
+* camera: `perspective`, `fov` 75 along x (Radiance's -vh is the full angle), 64 x 64
+  pixels, box filter; `path` with max_depth 9 (candela's --bounces 8 = 8 scattering events
+  after the camera ray; Mitsuba counts the emitter hit as depth 1);
+* film: `hdrfilm` in XYZ (CIE 1931, Y in the same units as candela's).
+
+candela renders the MGF file `--spectral` (the reference mode, 41 wavelengths) and in its
+default RGB mode (`--space sharp`, prefiltered for the lamps' flux-weighted mix);
+both are converted to XYZ (`candela convert --primaries xyz`).
+
+Compared: the MEAN colour of each picture, CIE 1994 Delta E* <= 1 against Mitsuba's, in
+L*a*b* with the white = mean XYZ of Mitsuba's brightest 1 % of pixels (by Y), scaled to
+Y_n = the 99th percentile of Mitsuba's Y (the white bench/appc.py uses for Table 1); the
+same comparison must reject candela's naive mode (`--space xyz --illuminant E`) and
+candela's spectral picture dimmed by 10 %. The luminance of one lamp seen directly must
+agree within 0.5 % (units). Per-8x8-block mean luminance differences are printed in the
+summary, not asserted (the blocks on the mirror spheres differ in sampling noise).
+
+Mitsuba is optional (not in requirements.txt: the test takes about 95 s on the 2 shared cores
+here, 71 s of it candela's spectral render);
+the test skips with the reason when `import mitsuba` fails.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+import appc  # noqa: E402
+
+SIZE = 64
+_SCALE = float(os.environ.get("CANDELA_RENDER_SPP_SCALE", "1"))
+SPP_CANDELA = int(256 * _SCALE)        # --spectral (14 times the work of an RGB render)
+SPP_CANDELA_RGB = int(512 * _SCALE)    # --space sharp and the naive mode
+SPP_MITSUBA = 1024
+PARTS = 4
+BOUNCES = 8
+VIEW = ["-vp", "2", "0.3", "1.5", "-vd", "0", "1", "-0.05", "-vh", "75", "-vv", "75"]
+ED = 2000 / 0.16           # lm/m^2 of each lamp (bench/appc.py)
+EFFICACY = 179.0
+TOL_DE = 1.0
+TOL_LAMP = 0.005
+RESULTS: list[str] = []
+
+
+def _cmf_1nm() -> tuple[np.ndarray, np.ndarray]:
+    path = ROOT / "crates/candela-color/data/cie1931_2deg.csv"
+    rows = np.array([r.split(",") for r in path.read_text().splitlines()
+                     if r and not r.startswith("#") and not r[0].isalpha()], float)
+    return rows[:, 0], rows[:, 2]
+
+
+def mitsuba_y(values: np.ndarray) -> float:
+    """Y of a spectrum given at appc.WL, as Mitsuba integrates it (linear between points,
+    zero outside, divided by the integral of ybar)."""
+    wl, ybar = _cmf_1nm()
+    s = np.interp(wl, appc.WL, values, left=0.0, right=0.0)
+    return float(np.trapezoid(s * ybar, wl) / np.trapezoid(ybar, wl))
+
+
+def spectra() -> dict[str, np.ndarray]:
+    """The reflectance and emission spectra of bench/appc.py's room at appc.WL."""
+    cc = appc.colorchecker()
+    nk = np.array(appc.GOLD_NK)
+    gwl = np.arange(380, 781, 20)
+    n, k = np.interp(appc.WL, gwl, nk[:, 0]), np.interp(appc.WL, gwl, nk[:, 1])
+    gold = ((n - 1) ** 2 + k ** 2) / ((n + 1) ** 2 + k ** 2)
+    a_spec = 1 / (appc.WL * 1e-9) ** 5 / (np.exp(1.4388e-2 / (appc.WL * 1e-9 * 2856)) - 1)
+    target = ED / (np.pi * EFFICACY)
+    out = {"neutral": cc["neutral_8"], "red": cc["red"], "blue": cc["blue"],
+           "flower": cc["blue_flower"], "green": cc["green"], "gold": gold}
+    for name, s in (("tung", a_spec), ("fluor", appc.f2())):
+        s = np.clip(s, 0, None)
+        out["lamp_" + name] = s * (target / mitsuba_y(s))
+    return out
+
+
+def _spec(values: np.ndarray) -> dict:
+    return {"type": "spectrum",
+            "value": [(float(w), float(v)) for w, v in zip(appc.WL, values)]}
+
+
+def _rect(mi, center, u, v, bsdf=None, emit=None) -> dict:
+    """Rectangle center +- u/2 +- v/2 facing along u x v."""
+    c, u, v = (np.asarray(x, float) for x in (center, u, v))
+    n = np.cross(u, v)
+    n /= np.linalg.norm(n)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = u / 2, v / 2, n, c
+    d = {"type": "rectangle", "to_world": mi.ScalarTransform4f(m.tolist())}
+    if bsdf is not None:
+        d["bsdf"] = bsdf
+    if emit is not None:
+        d["emitter"] = {"type": "area", "radiance": _spec(emit)}
+    return d
+
+
+def mitsuba_scene(mi, spp: int, camera=None, size: int = SIZE) -> dict:
+    sp = spectra()
+    diffuse = {k: {"type": "diffuse", "reflectance": _spec(sp[k])}
+               for k in ("neutral", "red", "blue", "flower")}
+    mirror = {"type": "conductor", "material": "none"}
+    origin, target = (2, 0.3, 1.5), (2, 1.3, 1.45)
+    if camera is not None:
+        origin, target = camera
+    up = (0, 0, 1) if camera is None else (0, 1, 0)
+    scene = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": BOUNCES + 1},
+        "sensor": {
+            "type": "perspective", "fov": 75.0, "fov_axis": "x",
+            "to_world": mi.ScalarTransform4f().look_at(origin=origin, target=target, up=up),
+            "sampler": {"type": "independent", "sample_count": spp, "seed": 3},
+            "film": {"type": "hdrfilm", "width": size, "height": size,
+                     "pixel_format": "xyz", "rfilter": {"type": "box"}},
+        },
+        # Room 4 x 4 x 3 m, normals into the room.
+        "floor": _rect(mi, (2, 2, 0), (4, 0, 0), (0, 4, 0), diffuse["neutral"]),
+        "ceiling": _rect(mi, (2, 2, 3), (0, 4, 0), (4, 0, 0), diffuse["neutral"]),
+        "far": _rect(mi, (2, 4, 1.5), (4, 0, 0), (0, 0, 3), diffuse["neutral"]),
+        "near": _rect(mi, (2, 0, 1.5), (0, 0, 3), (4, 0, 0), diffuse["flower"]),
+        "left": _rect(mi, (0, 2, 1.5), (0, 4, 0), (0, 0, 3), diffuse["red"]),
+        "right": _rect(mi, (4, 2, 1.5), (0, 0, 3), (0, 4, 0), diffuse["blue"]),
+        "lamp_tung": _rect(mi, (1.0, 2.0, 2.99), (0, 0.4, 0), (0.4, 0, 0),
+                           {"type": "diffuse", "reflectance": 0.0}, sp["lamp_tung"]),
+        "lamp_fluor": _rect(mi, (3.0, 2.0, 2.99), (0, 0.4, 0), (0.4, 0, 0),
+                            {"type": "diffuse", "reflectance": 0.0}, sp["lamp_fluor"]),
+        "green_plastic": {
+            "type": "sphere", "center": [1.4, 2.6, 0.6], "radius": 0.6,
+            "bsdf": {"type": "blendbsdf", "weight": 0.05,
+                     "bsdf_0": {"type": "diffuse", "reflectance": _spec(sp["green"])},
+                     "bsdf_1": mirror}},
+        "gold": {"type": "sphere", "center": [2.7, 2.4, 0.7], "radius": 0.7,
+                 "bsdf": {"type": "conductor", "material": "none",
+                          "specular_reflectance": _spec(sp["gold"])}},
+    }
+    return scene
+
+
+def set_variant():
+    mi = pytest.importorskip("mitsuba", reason="Mitsuba 3 is optional: pip install mitsuba==3.6.4")
+    for variant in ("llvm_ad_spectral", "scalar_spectral"):
+        try:
+            mi.set_variant(variant)
+            if variant.startswith("llvm"):
+                import drjit as dr
+                dr.eval(dr.llvm.Float([1.0]) + 1)   # JIT really works
+            return mi, variant
+        except Exception:  # noqa: BLE001 - no LLVM: fall back
+            continue
+    pytest.skip("no spectral Mitsuba variant works here")
+
+
+def render_mitsuba(mi, scene: dict, spp: int, seed: int = 0) -> np.ndarray:
+    img = mi.render(mi.load_dict(scene), spp=spp, seed=seed)
+    return np.array(img, dtype=np.float64)[..., :3]
+
+
+def read_pfm(path: Path) -> np.ndarray:
+    b = path.read_bytes()
+    parts = b.split(b"\n", 3)
+    w, h = map(int, parts[1].split())
+    scale = float(parts[2])
+    a = np.frombuffer(parts[3], "<f4" if scale < 0 else ">f4").reshape(h, w, 3)
+    return a[::-1].astype(np.float64)
+
+
+def render_candela(bin_path: Path, mgf: Path, out: Path, extra: list[str],
+                   view=VIEW, size: int = SIZE, spp: int = SPP_CANDELA,
+                   seed: int = 3) -> np.ndarray:
+    cmd = [str(bin_path), "render", str(mgf), "-o", str(out), "-x", str(size), "-y", str(size),
+           "--spp", str(spp), "-q", *view, "--bounces", str(BOUNCES), "--seed", str(seed),
+           *extra]
+    subprocess.run(cmd, check=True)
+    # The picture is linear sRGB/D65 (its PRIMARIES line); taken to XYZ here with the matrix
+    # of those chromaticities (`candela convert --primaries xyz` to PFM leaves the sRGB values
+    # as they are: see docs/render_conformance.md).
+    prim = [float(x) for x in next(l for l in out.read_bytes().split(b"\n")
+                                   if l.startswith(b"PRIMARIES=")).split(b"=")[1].split()]
+    pfm = out.with_suffix(".pfm")
+    subprocess.run([str(bin_path), "convert", str(out), str(pfm), "--primaries", "srgb"],
+                   check=True)
+    return read_pfm(pfm) @ rgb_to_xyz(prim).T
+
+
+def rgb_to_xyz(primaries) -> np.ndarray:
+    """RGB -> XYZ matrix of chromaticities rx ry gx gy bx by wx wy (white at Y = 1)."""
+    rx, ry, gx, gy, bx, by, wx, wy = primaries
+    m = np.array([[rx / ry, gx / gy, bx / by], [1.0, 1.0, 1.0],
+                  [(1 - rx - ry) / ry, (1 - gx - gy) / gy, (1 - bx - by) / by]])
+    return m * np.linalg.solve(m, np.array([wx / wy, 1.0, (1 - wx - wy) / wy]))
+
+
+def white_of(ref: np.ndarray) -> np.ndarray:
+    y = ref[..., 1]
+    p99 = np.percentile(y, 99)
+    w = ref[y >= p99].mean(0)
+    return w / w[1] * p99
+
+
+def mean_de(img: np.ndarray, ref: np.ndarray, white: np.ndarray) -> float:
+    a = appc.lab(ref.reshape(-1, 3).mean(0), white)
+    b = appc.lab(img.reshape(-1, 3).mean(0), white)
+    return float(appc.de94(b, a))
+
+
+def block_lum(img: np.ndarray, n: int = 8) -> np.ndarray:
+    h, w = img.shape[:2]
+    return img[..., 1].reshape(h // n, n, w // n, n).mean((1, 3))
+
+
+@pytest.fixture(scope="module")
+def renders(candela_bin):
+    mi, variant = set_variant()
+    times = {}
+    out = {"variant": variant, "times": times}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        mgf = tmp / "room_both.mgf"
+        mgf.write_text(appc.scene("both"))
+        # Mitsuba: PARTS renders with different seeds; their spread is the noise of the mean.
+        t = time.time()
+        scene = mitsuba_scene(mi, SPP_MITSUBA // PARTS)
+        parts = [render_mitsuba(mi, scene, SPP_MITSUBA // PARTS, seed) for seed in range(PARTS)]
+        times["mitsuba"] = time.time() - t
+        out["mitsuba"] = np.mean(parts, 0)
+        out["mitsuba_parts"] = parts
+        # One lamp seen straight up from 1 m below its centre (16 x 16 pixels, 10 degrees).
+        cam = ((1.0, 2.0, 1.99), (1.0, 2.0, 3.0))
+        lamp = mitsuba_scene(mi, 64, cam, 16)
+        lamp["sensor"]["fov"] = 10.0
+        out["lamp_mitsuba"] = render_mitsuba(mi, lamp, 64)
+        out["lamp_candela"] = render_candela(
+            candela_bin, mgf, tmp / "lamp.hdr", ["--spectral"],
+            ["-vp", "1", "2", "1.99", "-vd", "0", "0", "1", "-vu", "0", "1", "0",
+             "-vh", "10", "-vv", "10"], 16, 4)
+        # candela: the spectral reference as two half-sample renders (seeds 1, 2: noise),
+        # the default Sharp RGB mode and the naive mode (must fail).
+        t = time.time()
+        half = [render_candela(candela_bin, mgf, tmp / f"spectral{k}.hdr", ["--spectral"],
+                               spp=SPP_CANDELA // 2, seed=k) for k in (1, 2)]
+        times["spectral"] = time.time() - t
+        out["spectral"] = np.mean(half, 0)
+        out["spectral_parts"] = half
+        for name, extra in (("sharp", ["--space", "sharp"]),
+                            ("naive", ["--space", "xyz", "--illuminant", "E"])):
+            t = time.time()
+            out[name] = render_candela(candela_bin, mgf, tmp / f"{name}.hdr", extra,
+                                       spp=SPP_CANDELA_RGB)
+            times[name] = time.time() - t
+    return out
+
+
+def test_lamp_luminance(renders):
+    ym = renders["lamp_mitsuba"][..., 1].mean()
+    yc = renders["lamp_candela"][..., 1].mean()
+    target = ED / (np.pi * EFFICACY)
+    RESULTS.append(f"lamp seen directly: Y candela {yc:.4f}, Mitsuba {ym:.4f}, "
+                   f"ed/(pi 179) {target:.4f} W/sr/m^2")
+    assert abs(yc / target - 1) < TOL_LAMP
+    assert abs(ym / target - 1) < TOL_LAMP
+
+
+@pytest.mark.parametrize("mode", ["spectral", "sharp"])
+def test_mean_colour(renders, mode):
+    ref = renders["mitsuba"]
+    white = white_of(ref)
+    img = renders[mode]
+    de = mean_de(img, ref, white)
+    mc, mm = img.reshape(-1, 3).mean(0), ref.reshape(-1, 3).mean(0)
+    bc, bm = block_lum(img), block_lum(ref)
+    rel = (bc - bm) / np.maximum(bm, 1e-3 * bm.mean())
+    RESULTS.append(
+        f"{mode}: mean XYZ candela {np.round(mc, 4).tolist()} Mitsuba {np.round(mm, 4).tolist()} "
+        f"(Y {mc[1] / mm[1] - 1:+.2%}); Delta E94 {de:.2f}; 8x8 blocks: |dY| median "
+        f"{np.median(np.abs(rel)):.1%}, max {np.abs(rel).max():.1%}, "
+        f"{int((np.abs(rel) > 0.05).sum())}/{rel.size} over 5 %")
+    if mode != "spectral":
+        RESULTS.append(f"  {mode} against candela --spectral: Delta E94 "
+                       f"{mean_de(img, renders['spectral'], white):.2f}")
+    noise = max(mean_de(p, ref, white) for p in renders["mitsuba_parts"])
+    RESULTS.append(f"  noise: Delta E94 of one Mitsuba quarter-render against the mean "
+                   f"(worst of {PARTS}) {noise:.2f}")
+    assert de <= TOL_DE, f"{mode}: mean-colour Delta E94 {de:.2f} > {TOL_DE}"
+
+
+@pytest.mark.parametrize("wrong", ["naive", "dimmed"])
+def test_comparison_has_teeth(renders, wrong):
+    ref = renders["mitsuba"]
+    white = white_of(ref)
+    img = renders["naive"] if wrong == "naive" else renders["spectral"] * 0.9
+    de = mean_de(img, ref, white)
+    RESULTS.append(f"must fail: {wrong}: Delta E94 {de:.2f}")
+    assert de > TOL_DE
+
+
+def test_timing(renders):
+    t = renders["times"]
+    RESULTS.append(f"{renders['variant']}: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items()))
+
+
+def pytest_terminal_summary_lines() -> list[str]:
+    return RESULTS
