@@ -129,3 +129,85 @@ def test_zenith_ground_and_normalisation_vs_gensky(kind, flag, candela_bin, radi
             assert rel < 0.01, f"{kind} {y}-{m}-{d} {hour:.3f} {lat},{lon}: ours {o} gensky {r}\n{out}"
         n += 1
     print(f"{kind}: zenith/ground/norm/solar worst rel {worst:.2e}")
+
+
+# --- Perez all-weather sky against gendaylit -------------------------------------------
+
+PEREZ_CASES = [
+    # (y, m, d, hour, lat, lon, tz, direct normal, diffuse horizontal, lux?)
+    (2026, 6, 21, 12.0, 37.8, -122.2, -8, 800.0, 100.0, False),   # clear, high sun
+    (2026, 12, 21, 11.0, 51.5, -0.1, 0, 300.0, 120.0, False),     # low winter sun
+    (2031, 3, 5, 16.5, -33.9, 151.2, 10, 150.0, 250.0, False),    # intermediate
+    (2024, 9, 12, 9.5, 40.7, -74.0, -5, 0.0, 180.0, False),       # overcast (eps = 1)
+    (2027, 4, 18, 14.25, 35.7, 139.7, 9, 40.0, 300.0, False),     # bright cloudy
+    (2025, 7, 30, 7.5, 64.1, -21.9, 0, 550.0, 60.0, False),       # low sun, clear
+    (2029, 1, 15, 13.0, 1.3, 103.8, 8, 600.0, 200.0, False),      # tropics
+    (2026, 6, 21, 12.0, 37.8, -122.2, -8, 70000.0, 15000.0, True),  # gendaylit -L
+    (2030, 10, 2, 10.0, -54.8, -68.3, -3, 20000.0, 25000.0, True),
+]
+
+
+def gendaylit(radiance_bin, y, m, d, hour, lat, lon, tz, dn, dh, lux):
+    args = [str(radiance_bin / "gendaylit"), str(m), str(d), f"{hour:.4f}", "-y", str(y),
+            "-a", str(lat), "-o", str(-lon), "-m", str(-15 * tz), "-L" if lux else "-W", str(dn), str(dh)]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def candela_perez(candela_bin, y, m, d, hour, lat, lon, tz, dn, dh, lux, stdin=None):
+    args = [str(candela_bin), "sky", "--date", f"{y:04d}-{m:02d}-{d:02d}", "--time", f"{hour:.4f}",
+            "--lat", str(lat), "--lon", str(lon), "--tz", str(tz), "--type", "perez",
+            "--direct-normal", str(dn), "--diffuse-horizontal", str(dh)] + (["--lux"] if lux else [])
+    args += ["--eval"] if stdin is not None else ["--json"]
+    proc = subprocess.run(args, input=stdin, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def perezlum_args(text):
+    toks = text.split("perezlum.cal")[1].split()
+    assert toks[0] == "0"
+    n = int(toks[1])
+    return [float(t) for t in toks[2:2 + n]]
+
+
+@pytest.mark.parametrize("case", PEREZ_CASES)
+def test_perez_sky_vs_gendaylit(case, candela_bin, radiance_bin):
+    """gendaylit's sky description (perezlum.cal with its printed arguments, evaluated by
+    rcalc) against `candela sky --type perez --eval` in 1000 directions (900 sky, 100
+    ground), within 1 %; the `solar` light's radiance and the header's epsilon and delta."""
+    import json
+
+    out = gendaylit(radiance_bin, *case)
+    a = perezlum_args(out)
+    ours = json.loads(candela_perez(candela_bin, *case))
+    eps, delta = (float(t) for t in out.split("precipitable water content :")[1].split()[:2])
+    assert abs(ours["epsilon"] - eps) < 1e-3 * eps + 1e-4, (ours["epsilon"], eps)
+    assert abs(ours["delta"] - delta) < 1e-3 * delta + 1e-4, (ours["delta"], delta)
+    sun, mine_sun = np.array(a[7:10]), np.array(ours["sky_sun_direction"])
+    ang = math.degrees(math.atan2(np.linalg.norm(np.cross(sun, mine_sun)), float(np.dot(sun, mine_sun))))
+    assert ang < 0.05, ang
+    solar = float(out.split("void light solar")[1].split()[3])
+    if solar > 0:
+        assert abs(ours["solar_radiance"] / solar - 1) < 0.01, (ours["solar_radiance"], solar)
+    else:
+        assert ours["solar_radiance"] == 0
+    rng = np.random.default_rng(17)
+    v = rng.normal(size=(1000, 3))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    v[:, 2] = np.abs(v[:, 2]) * np.where(np.arange(1000) < 900, 1, -1)
+    inp = "".join(f"{x!r} {yy!r} {z!r}\n" for x, yy, z in v)
+    mine = np.array([float(t) for t in candela_perez(candela_bin, *case, stdin=inp).split()])
+    defs = ";".join(f"A{i + 1}={val!r}" for i, val in enumerate(a))
+    lib = radiance_bin.parent / "lib"
+    proc = subprocess.run([str(radiance_bin / "rcalc"), "-f", str(lib / "perezlum.cal"), "-e", RCALC_ACOS,
+                           "-e", "Exp(x)=if(-x-100,0,exp(x))", "-e", defs,
+                           "-e", "Dx=$1;Dy=$2;Dz=$3;$1=skybright"],
+                          input=inp, capture_output=True, text=True, env={**os.environ, "RAYPATH": str(lib)})
+    assert proc.returncode == 0, proc.stderr
+    ref = np.array([float(t) for t in proc.stdout.split()])
+    assert len(ref) == 1000
+    rel = np.abs(mine / ref - 1)
+    assert rel.max() < 0.01, f"{case}: worst {rel.max():.2e} at {v[rel.argmax()]}\n{out}"
+    print(f"perez {case}: eps {eps} delta {delta} worst rel {rel.max():.2e}, solar {solar:.4g}")

@@ -229,9 +229,24 @@ pub struct SkyArgs {
     /// Time zone of the clock, hours east of Greenwich (e.g. -8).
     #[arg(long, allow_hyphen_values = true)]
     tz: f64,
-    /// Sky type: clear, intermediate, overcast or uniform.
+    /// Sky type: clear, intermediate, overcast or uniform (gensky), or perez (gendaylit's
+    /// all-weather sky from --direct-normal and --diffuse-horizontal).
     #[arg(long = "type", default_value = "clear")]
     kind: String,
+    /// Perez sky: direct normal irradiance, W/m² (or illuminance in lux with --lux).
+    #[arg(long, allow_hyphen_values = true)]
+    direct_normal: Option<f64>,
+    /// Perez sky: diffuse horizontal irradiance, W/m² (or illuminance in lux with --lux).
+    #[arg(long, allow_hyphen_values = true)]
+    diffuse_horizontal: Option<f64>,
+    /// Perez sky: the two values are illuminances in lux (gendaylit -L) instead of
+    /// irradiances in W/m² (gendaylit -W).
+    #[arg(long)]
+    lux: bool,
+    /// Perez sky: dew point, °C (gendaylit -d; sets the precipitable water of the
+    /// efficacy models; default gives 2 cm).
+    #[arg(long, allow_hyphen_values = true, default_value_t = candela_scene::perez::DEFAULT_DEW_POINT_C)]
+    dew_point: f64,
     /// Linke-style turbidity of gensky's clear-sky zenith formula.
     #[arg(long, default_value_t = 2.45)]
     turbidity: f64,
@@ -278,17 +293,177 @@ pub(crate) fn parse_time(s: &str) -> Result<f64> {
     Ok(h)
 }
 
+/// Reads `dx dy dz` lines from standard input and prints `f` of each normalised direction.
+fn eval_directions(f: impl Fn([f64; 3]) -> f64) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for (n, line) in std::io::stdin().lock().lines().enumerate() {
+        let line = line?;
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|t| t.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("stdin:{}: not a direction: {line:?}", n + 1))?;
+        if v.is_empty() {
+            continue;
+        }
+        if v.len() != 3 {
+            anyhow::bail!("stdin:{}: expected `dx dy dz`", n + 1);
+        }
+        let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if !(len > 0.0) || !len.is_finite() {
+            anyhow::bail!("stdin:{}: zero or non-finite direction", n + 1);
+        }
+        writeln!(out, "{}", f([v[0] / len, v[1] / len, v[2] / len]))?;
+    }
+    Ok(())
+}
+
+/// `candela sky --type perez`: gendaylit's Perez all-weather sky.
+fn run_perez(a: SkyArgs, (y, m, d): (i32, u32, u32), hour: f64) -> Result<()> {
+    use candela_scene::perez::{day_number, PerezInput, PerezOptions, PerezSky};
+    use candela_scene::sky::{sun_position, Site};
+    let unit = if a.lux { "lux" } else { "W/m2" };
+    let get = |v: Option<f64>, name: &str| -> Result<f64> {
+        let v = v.ok_or_else(|| anyhow::anyhow!("--type perez needs --{name} ({unit})"))?;
+        if !v.is_finite() || v < 0.0 {
+            anyhow::bail!("--{name} {v}: must be a finite value >= 0 ({unit})");
+        }
+        Ok(v)
+    };
+    let dn = get(a.direct_normal, "direct-normal")?;
+    let dh = get(a.diffuse_horizontal, "diffuse-horizontal")?;
+    if !(0.0..=1.0).contains(&a.ground_reflectance) {
+        anyhow::bail!(
+            "--ground-reflectance {}: must be in 0..1",
+            a.ground_reflectance
+        );
+    }
+    let input = if a.lux {
+        PerezInput::Illuminance {
+            direct_normal: dn,
+            diffuse_horizontal: dh,
+        }
+    } else {
+        PerezInput::Irradiance {
+            direct_normal: dn,
+            diffuse_horizontal: dh,
+        }
+    };
+    let site = Site {
+        latitude: a.lat,
+        longitude: a.lon,
+        time_zone: a.tz,
+    };
+    let sun = sun_position(y, m, d, hour, &site);
+    let opts = PerezOptions {
+        ground_reflectance: a.ground_reflectance,
+        dew_point: a.dew_point,
+    };
+    let sky = PerezSky::gendaylit(input, &sun, day_number(m, d), &opts)?;
+    if a.eval {
+        return eval_directions(|d| sky.radiance(d));
+    }
+    if let Some(why) = sky.dark {
+        eprintln!("candela sky: warning: {why}; the sky is dark (gendaylit's error sky)");
+    }
+    let k = sky.coefficients;
+    if a.json {
+        let v = serde_json::json!({
+            "solar_position_algorithm": "Michalsky 1988 (Astronomical Almanac low precision), as gendaylit -y",
+            "sky": "perez",
+            "altitude": sun.altitude,
+            "azimuth_from_south_west_positive": sun.azimuth,
+            "direction": sun.direction,
+            "declination": sun.declination,
+            "solar_time": sun.solar_time,
+            "sky_sun_direction": sky.sun,
+            "sky_sun_altitude": sky.altitude,
+            "epsilon": sky.epsilon,
+            "delta": sky.delta,
+            "precipitable_water_cm": sky.precipitable_water,
+            "day_number": sky.day_number,
+            "eccentricity": sky.eccentricity,
+            "air_mass": sky.air_mass,
+            "coefficients": {"a": k[0], "b": k[1], "c": k[2], "d": k[3], "e": k[4]},
+            "direct_normal_irradiance": sky.direct_normal_irradiance,
+            "diffuse_horizontal_irradiance": sky.diffuse_horizontal_irradiance,
+            "direct_normal_illuminance": sky.direct_normal_illuminance,
+            "diffuse_horizontal_illuminance": sky.diffuse_horizontal_illuminance,
+            "diffuse_efficacy": sky.diffuse_efficacy,
+            "direct_efficacy": sky.direct_efficacy,
+            "diffuse_normalization": sky.diffuse_normalization,
+            "zenith_radiance": sky.zenith,
+            "ground_radiance": sky.ground,
+            "solar_radiance": sky.solar_radiance,
+            "sun_diameter_deg": sky.sun_diameter,
+            "dark": sky.dark,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("solar position:    Michalsky (1988) almanac algorithm, as gendaylit -y");
+    println!("local solar time:  {:.3} h", sun.solar_time);
+    println!(
+        "sun altitude:      {:.4} deg, azimuth {:.4} deg (from south, west positive)",
+        sun.altitude, sun.azimuth
+    );
+    println!(
+        "sun direction:     {:.6} {:.6} {:.6} (x east, y north, z up)",
+        sky.sun[0], sky.sun[1], sky.sun[2]
+    );
+    println!("sky:               Perez all-weather (gendaylit)");
+    if let Some(why) = sky.dark {
+        println!("dark sky:          {why}");
+        return Ok(());
+    }
+    println!(
+        "clearness eps:     {:.4}   brightness delta: {:.4}   water: {:.3} cm",
+        sky.epsilon, sky.delta, sky.precipitable_water
+    );
+    println!(
+        "coefficients:      a {:.6} b {:.6} c {:.6} d {:.6} e {:.6}",
+        k[0], k[1], k[2], k[3], k[4]
+    );
+    println!(
+        "direct normal:     {:.2} W/m2, {:.1} lux (efficacy {:.2} lm/W)",
+        sky.direct_normal_irradiance, sky.direct_normal_illuminance, sky.direct_efficacy
+    );
+    println!(
+        "diffuse horiz.:    {:.2} W/m2, {:.1} lux (efficacy {:.2} lm/W)",
+        sky.diffuse_horizontal_irradiance, sky.diffuse_horizontal_illuminance, sky.diffuse_efficacy
+    );
+    println!("normalisation:     {:.4e}", sky.diffuse_normalization);
+    println!("zenith radiance:   {:.4e} W/sr/m2 (179 lm/W)", sky.zenith);
+    println!("ground radiance:   {:.4e} W/sr/m2", sky.ground);
+    if let Some(s) = sky.solar_radiance {
+        println!(
+            "solar radiance:    {s:.4e} W/sr/m2 (disc {:.3} deg)",
+            sky.sun_diameter
+        );
+    }
+    Ok(())
+}
+
 /// Runs `candela sky`.
 pub fn run_sky(a: SkyArgs) -> Result<()> {
     use candela_scene::sky::{sun_position, Site, Sky, SkyType};
     let (y, m, d) = parse_date(&a.date)?;
     let hour = parse_time(&a.time)?;
+    if a.kind == "perez" {
+        return run_perez(a, (y, m, d), hour);
+    }
+    if a.direct_normal.is_some() || a.diffuse_horizontal.is_some() || a.lux {
+        anyhow::bail!("--direct-normal, --diffuse-horizontal and --lux need --type perez");
+    }
     let kind = match a.kind.as_str() {
         "clear" => SkyType::Clear,
         "intermediate" => SkyType::Intermediate,
         "overcast" => SkyType::Overcast,
         "uniform" => SkyType::Uniform,
-        k => anyhow::bail!("--type {k:?}: expected clear, intermediate, overcast or uniform"),
+        k => {
+            anyhow::bail!("--type {k:?}: expected clear, intermediate, overcast, uniform or perez")
+        }
     };
     let site = Site {
         latitude: a.lat,
@@ -298,29 +473,7 @@ pub fn run_sky(a: SkyArgs) -> Result<()> {
     let sun = sun_position(y, m, d, hour, &site);
     let sky = Sky::gensky(kind, &sun, a.turbidity, a.ground_reflectance);
     if a.eval {
-        use std::io::{BufRead, Write};
-        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-        for (n, line) in std::io::stdin().lock().lines().enumerate() {
-            let line = line?;
-            let v: Vec<f64> = line
-                .split_whitespace()
-                .map(|t| t.parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| anyhow::anyhow!("stdin:{}: not a direction: {line:?}", n + 1))?;
-            if v.is_empty() {
-                continue;
-            }
-            if v.len() != 3 {
-                anyhow::bail!("stdin:{}: expected `dx dy dz`", n + 1);
-            }
-            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            writeln!(
-                out,
-                "{}",
-                sky.radiance([v[0] / len, v[1] / len, v[2] / len])
-            )?;
-        }
-        return Ok(());
+        return eval_directions(|d| sky.radiance(d));
     }
     if a.json {
         let v = serde_json::json!({

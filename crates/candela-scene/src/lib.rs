@@ -3,4 +3,5 @@
 
 pub mod ies;
 pub mod mgf;
+pub mod perez;
 pub mod sky;
