@@ -142,6 +142,7 @@ PEREZ_CASES = [
     (2027, 4, 18, 14.25, 35.7, 139.7, 9, 40.0, 300.0, False),     # bright cloudy
     (2025, 7, 30, 7.5, 64.1, -21.9, 0, 550.0, 60.0, False),       # low sun, clear
     (2029, 1, 15, 13.0, 1.3, 103.8, 8, 600.0, 200.0, False),      # tropics
+    (2026, 3, 20, 13.1, 1.3, 103.8, 8, 700.0, 150.0, False),      # sun above 87 deg (capped)
     (2026, 6, 21, 12.0, 37.8, -122.2, -8, 70000.0, 15000.0, True),  # gendaylit -L
     (2030, 10, 2, 10.0, -54.8, -68.3, -3, 20000.0, 25000.0, True),
 ]
@@ -211,3 +212,43 @@ def test_perez_sky_vs_gendaylit(case, candela_bin, radiance_bin):
     rel = np.abs(mine / ref - 1)
     assert rel.max() < 0.01, f"{case}: worst {rel.max():.2e} at {v[rel.argmax()]}\n{out}"
     print(f"perez {case}: eps {eps} delta {delta} worst rel {rel.max():.2e}, solar {solar:.4g}")
+
+
+def test_perez_numbers_vs_gendaylit_random(candela_bin, radiance_bin):
+    """60 random daytime cases (-W and -L, all eight places, clear to overcast): gendaylit's
+    epsilon and delta (header, four decimals), skyfunc A1 (normalisation), A2 (ground), the
+    five coefficients and the solar radiance, within 1 % (coefficients within 1e-3 + 0.5 %)."""
+    import json
+
+    rng = np.random.default_rng(23)
+    n = worst = 0
+    while n < 60:
+        lat, lon, tz = PLACES[int(rng.integers(len(PLACES)))]
+        y, m, d = int(rng.integers(1970, 2035)), int(rng.integers(1, 13)), int(rng.integers(1, 29))
+        hour = float(rng.uniform(6, 18))
+        lux = bool(rng.integers(2))
+        dh = float(rng.uniform(20, 400)) * (110 if lux else 1)
+        dn = float(rng.uniform(0, 900)) * (100 if lux else 1) * float(rng.integers(2))
+        case = (y, m, d, hour, lat, lon, tz, dn, dh, lux)
+        ours = json.loads(candela_perez(candela_bin, *case))
+        if ours["altitude"] < 2:
+            continue
+        out = gendaylit(radiance_bin, *case)
+        assert ours["dark"] is None and "perezlum.cal" in out, out
+        a = perezlum_args(out)
+        eps, delta = (float(t) for t in out.split("precipitable water content :")[1].split()[:2])
+        assert abs(ours["epsilon"] - eps) < 1e-3 * eps + 1e-4, (case, ours["epsilon"], eps)
+        assert abs(ours["delta"] - delta) < 1e-3 * delta + 1e-4, (case, ours["delta"], delta)
+        k = ours["coefficients"]
+        for o, r in zip([k[c] for c in "abcde"], a[2:7]):
+            assert abs(o - r) < 1e-3 + 5e-3 * abs(r), (case, o, r, out)
+        solar = float(out.split("void light solar")[1].split()[3])
+        pairs = [(ours["diffuse_normalization"], a[0]), (ours["ground_radiance"], a[1])]
+        if solar > 0:
+            pairs.append((ours["solar_radiance"], solar))
+        for o, r in pairs:
+            rel = abs(o / r - 1)
+            worst = max(worst, rel)
+            assert rel < 0.01, f"{case}: ours {o} gendaylit {r}\n{out}"
+        n += 1
+    print(f"perez: A1/A2/solar worst rel {worst:.2e} over {n} cases")

@@ -247,6 +247,11 @@ pub struct SkyArgs {
     /// efficacy models; default gives 2 cm).
     #[arg(long, allow_hyphen_values = true, default_value_t = candela_scene::perez::DEFAULT_DEW_POINT_C)]
     dew_point: f64,
+    /// Perez sky: scale the sky so that its numerically integrated horizontal illuminance
+    /// equals the diffuse horizontal value exactly, instead of gendaylit's 145-direction
+    /// sum (off by up to a few per cent).
+    #[arg(long)]
+    exact_normalization: bool,
     /// Linke-style turbidity of gensky's clear-sky zenith formula.
     #[arg(long, default_value_t = 2.45)]
     turbidity: f64,
@@ -311,7 +316,7 @@ fn eval_directions(f: impl Fn([f64; 3]) -> f64) -> Result<()> {
             anyhow::bail!("stdin:{}: expected `dx dy dz`", n + 1);
         }
         let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if !(len > 0.0) || !len.is_finite() {
+        if !len.is_finite() || len <= 0.0 {
             anyhow::bail!("stdin:{}: zero or non-finite direction", n + 1);
         }
         writeln!(out, "{}", f([v[0] / len, v[1] / len, v[2] / len]))?;
@@ -360,7 +365,13 @@ fn run_perez(a: SkyArgs, (y, m, d): (i32, u32, u32), hour: f64) -> Result<()> {
         ground_reflectance: a.ground_reflectance,
         dew_point: a.dew_point,
     };
-    let sky = PerezSky::gendaylit(input, &sun, day_number(m, d), &opts)?;
+    let mut sky = PerezSky::gendaylit(input, &sun, day_number(m, d), &opts)?;
+    let rescale = if a.exact_normalization {
+        sky.normalize_exactly(200)
+    } else {
+        1.0
+    };
+    let integral = sky.horizontal_illuminance(200);
     if a.eval {
         return eval_directions(|d| sky.radiance(d));
     }
@@ -398,6 +409,9 @@ fn run_perez(a: SkyArgs, (y, m, d): (i32, u32, u32), hour: f64) -> Result<()> {
             "solar_radiance": sky.solar_radiance,
             "sun_diameter_deg": sky.sun_diameter,
             "dark": sky.dark,
+            "normalization": if a.exact_normalization { "exact" } else { "gendaylit 145 directions" },
+            "exact_normalization_factor": rescale,
+            "integrated_horizontal_illuminance": integral,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -433,7 +447,16 @@ fn run_perez(a: SkyArgs, (y, m, d): (i32, u32, u32), hour: f64) -> Result<()> {
         "diffuse horiz.:    {:.2} W/m2, {:.1} lux (efficacy {:.2} lm/W)",
         sky.diffuse_horizontal_irradiance, sky.diffuse_horizontal_illuminance, sky.diffuse_efficacy
     );
-    println!("normalisation:     {:.4e}", sky.diffuse_normalization);
+    println!(
+        "normalisation:     {:.4e} ({}); sky integrates to {:.1} lux",
+        sky.diffuse_normalization,
+        if a.exact_normalization {
+            format!("exact, x{rescale:.4} of gendaylit's")
+        } else {
+            "gendaylit's 145-direction sum".to_string()
+        },
+        integral
+    );
     println!("zenith radiance:   {:.4e} W/sr/m2 (179 lm/W)", sky.zenith);
     println!("ground radiance:   {:.4e} W/sr/m2", sky.ground);
     if let Some(s) = sky.solar_radiance {

@@ -484,6 +484,25 @@ impl PerezSky {
         (wa * sky + wb * self.ground) / (wa + wb)
     }
 
+    /// Rescales the sky term (not the ground glow) so that the numerically integrated
+    /// horizontal illuminance ([`horizontal_illuminance`](Self::horizontal_illuminance)
+    /// with `n`) equals the diffuse horizontal illuminance, instead of gendaylit's
+    /// 145-direction sum (which leaves the true integral off by up to a few per cent).
+    /// Returns the factor applied.
+    pub fn normalize_exactly(&mut self, n: usize) -> f64 {
+        if self.dark.is_some() || self.diffuse_normalization <= 0.0 {
+            return 1.0;
+        }
+        let with_sky = self.horizontal_illuminance(n);
+        let saved = self.diffuse_normalization;
+        self.diffuse_normalization = 0.0;
+        let ground_only = self.horizontal_illuminance(n);
+        let s = (self.diffuse_horizontal_illuminance - ground_only) / (with_sky - ground_only);
+        self.diffuse_normalization = saved * s;
+        self.zenith *= s;
+        s
+    }
+
     /// Horizontal illuminance (lux) of the sky function over the upper hemisphere,
     /// integrated numerically with `n` × 4n midpoint cells in (cos θ, φ): the check of
     /// gendaylit's 145-direction normalisation.
@@ -593,17 +612,22 @@ mod tests {
             (70.0, 50.0, 400.0),
             (10.0, 600.0, 60.0),
         ] {
-            let s = PerezSky::gendaylit(w(dn, dh), &sun_at(alt, 30.0), 172, &opts).unwrap();
+            let mut s = PerezSky::gendaylit(w(dn, dh), &sun_at(alt, 30.0), 172, &opts).unwrap();
             let e = s.horizontal_illuminance(400);
             let rel = e / s.diffuse_horizontal_illuminance - 1.0;
-            worst = worst.max(rel.abs());
-            assert!(
-                rel.abs() < 0.03,
-                "alt {alt} dn {dn} dh {dh}: {e} vs {}",
-                s.diffuse_horizontal_illuminance
+            eprintln!(
+                "alt {alt} dn {dn} dh {dh}: eps {:.3}, gendaylit normalisation off by {rel:+.4}",
+                s.epsilon
             );
+            worst = worst.max(rel.abs());
+            // gendaylit's 145-direction sum: within a few per cent.
+            assert!(rel.abs() < 0.03, "alt {alt} dn {dn} dh {dh}: {rel}");
+            // Exact normalisation: the integral on a finer grid within 0.1 %.
+            s.normalize_exactly(200);
+            let rel = s.horizontal_illuminance(600) / s.diffuse_horizontal_illuminance - 1.0;
+            assert!(rel.abs() < 1e-3, "exact: alt {alt} dn {dn} dh {dh}: {rel}");
         }
-        eprintln!("worst integral deviation {worst:.4}");
+        eprintln!("worst gendaylit integral deviation {worst:.4}");
     }
 
     #[test]
