@@ -111,6 +111,73 @@ fn sky_prints_sun_and_zenith_luminance() {
 }
 
 #[test]
+fn sky_perez_matches_gendaylit_and_rejects_bad_values() {
+    let base = [
+        "sky",
+        "--date",
+        "2026-06-21",
+        "--time",
+        "12:00",
+        "--lat",
+        "37.8",
+        "--lon",
+        "-122.2",
+        "--tz",
+        "-8",
+        "--type",
+        "perez",
+    ];
+    let mut args = base.to_vec();
+    args.extend([
+        "--direct-normal",
+        "800",
+        "--diffuse-horizontal",
+        "100",
+        "--json",
+    ]);
+    let out = candela(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // gendaylit 6 21 12 -y 2026 -a 37.8 -o 122.2 -m 120 -W 800 100 prints
+    // eps 8.8660, delta 0.0781, skyfunc 2.854e+01 3.384e+01 -1.002290 -0.234855 24.878536
+    // -6.073802 1.492947 and solar radiance 6.816e+06.
+    let close = |key: &str, want: f64, tol: f64| {
+        let got = v[key].as_f64().unwrap();
+        assert!((got - want).abs() <= tol, "{key}: {got} vs {want}");
+    };
+    close("epsilon", 8.8660, 1e-4);
+    close("delta", 0.0781, 1e-4);
+    close("diffuse_normalization", 28.54, 0.01);
+    close("ground_radiance", 33.84, 0.01);
+    close("solar_radiance", 6.816e6, 1e3);
+    let c = &v["coefficients"];
+    for (k, want) in [
+        ("a", -1.002290),
+        ("b", -0.234855),
+        ("c", 24.878536),
+        ("d", -6.073802),
+        ("e", 1.492947),
+    ] {
+        let got = c[k].as_f64().unwrap();
+        assert!((got - want).abs() < 2e-6, "{k}: {got} vs {want}");
+    }
+    let mut args = base.to_vec();
+    args.extend(["--direct-normal", "800"]);
+    let bad = candela(&args);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--diffuse-horizontal"));
+    let mut args = base.to_vec();
+    args.extend(["--direct-normal", "-5", "--diffuse-horizontal", "100"]);
+    let bad = candela(&args);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains(">= 0"));
+}
+
+#[test]
 fn to_mgf_writes_an_ies_entity() {
     let d = scratch("mgf");
     std::fs::write(d.join("a.ies"), FILE.replace("TILT=lamp.tlt", "TILT=NONE")).unwrap();
