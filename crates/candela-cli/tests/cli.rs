@@ -37,9 +37,55 @@ fn help_and_version() {
 }
 
 #[test]
-fn demo_writes_csv_and_png() {
+fn demo_office_writes_its_pictures_and_the_work_plane() {
+    // The main job at a small size and budget: every output is written, the work-plane
+    // report is printed, the picture is in cd/m² with its view.
+    let dir = scratch("demo-office");
+    let o = candela(&[
+        "demo",
+        "office",
+        "-x",
+        "48",
+        "-y",
+        "36",
+        "--spp",
+        "4",
+        "--time-limit",
+        "20",
+        "--grid-spp",
+        "16",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("work plane (0.75 m, 63 points)"),
+        "{}",
+        stdout(&o)
+    );
+    for f in [
+        "demo.hdr",
+        "demo_raw.hdr",
+        "demo.png",
+        "demo_false.png",
+        "workplane_lux.txt",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let info = candela(&["info", dir.join("demo.hdr").to_str().unwrap()]);
+    let text = stdout(&info);
+    assert!(
+        text.contains("48 x 36") && text.contains("-vtv -vp 3.6 4.7 1.6"),
+        "{text}"
+    );
+    let lux = std::fs::read_to_string(dir.join("workplane_lux.txt")).unwrap();
+    assert_eq!(lux.lines().filter(|l| !l.starts_with('#')).count(), 63);
+}
+
+#[test]
+fn demo_colour_writes_csv_and_png() {
     let dir = scratch("demo");
-    let o = candela(&["demo", "--out", dir.to_str().unwrap()]);
+    let o = candela(&["demo", "colour", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("prefilt A"));
     let csv = std::fs::read_to_string(dir.join("colour_experiment.csv")).unwrap();
