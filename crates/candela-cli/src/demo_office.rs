@@ -49,6 +49,9 @@ fn scene_args() -> SceneArgs {
     SceneArgs {
         scene: PathBuf::from("office.mgf"),
         sky: Some("clear".into()),
+        direct_normal: None,
+        diffuse_horizontal: None,
+        sky_lux: false,
         date: Some(SKY.0.into()),
         time: Some(SKY.1.into()),
         lat: Some(SKY.2),

@@ -86,10 +86,20 @@ pub fn parse_view(words: &str, base: Option<View>) -> Result<View> {
 pub struct SceneArgs {
     /// The MGF scene (metres; `ies` and `i` paths relative to it).
     pub scene: PathBuf,
-    /// Add a CIE sky with sun as gensky makes it: clear, intermediate, overcast or
-    /// uniform (needs --date, --time, --lat, --lon, --tz).
+    /// Add a sky with sun: clear, intermediate, overcast or uniform as gensky makes
+    /// them, or perez, gendaylit's all-weather sky from --direct-normal and
+    /// --diffuse-horizontal (all need --date, --time, --lat, --lon, --tz).
     #[arg(long)]
     pub sky: Option<String>,
+    /// Perez sky: direct normal irradiance, W/m² (illuminance in lux with --sky-lux).
+    #[arg(long)]
+    pub direct_normal: Option<f64>,
+    /// Perez sky: diffuse horizontal irradiance, W/m² (illuminance in lux with --sky-lux).
+    #[arg(long)]
+    pub diffuse_horizontal: Option<f64>,
+    /// Perez sky: the two values are illuminances in lux (gendaylit -L).
+    #[arg(long)]
+    pub sky_lux: bool,
     /// Date for the sky, YYYY-MM-DD.
     #[arg(long)]
     pub date: Option<String>,
@@ -182,14 +192,17 @@ pub fn load_scene_bands(
     Ok(scene)
 }
 
-fn make_sky(a: &SceneArgs, kind: &str) -> Result<candela_scene::sky::Sky> {
+fn make_sky(a: &SceneArgs, kind: &str) -> Result<candela_render::light::SkyModel> {
+    use candela_render::light::SkyModel;
+    use candela_scene::perez::{day_number, PerezInput, PerezOptions, PerezSky};
     use candela_scene::sky::{sun_position, Site, Sky, SkyType};
     let kind = match kind {
-        "clear" => SkyType::Clear,
-        "intermediate" => SkyType::Intermediate,
-        "overcast" => SkyType::Overcast,
-        "uniform" => SkyType::Uniform,
-        k => bail!("--sky {k:?}: expected clear, intermediate, overcast or uniform"),
+        "clear" => Some(SkyType::Clear),
+        "intermediate" => Some(SkyType::Intermediate),
+        "overcast" => Some(SkyType::Overcast),
+        "uniform" => Some(SkyType::Uniform),
+        "perez" => None,
+        k => bail!("--sky {k:?}: expected clear, intermediate, overcast, uniform or perez"),
     };
     let need = |what: &str| anyhow::anyhow!("--sky needs {what}");
     let (y, m, d) =
@@ -201,7 +214,43 @@ fn make_sky(a: &SceneArgs, kind: &str) -> Result<candela_scene::sky::Sky> {
         time_zone: a.tz.ok_or_else(|| need("--tz"))?,
     };
     let sun = sun_position(y, m, d, hour, &site);
-    Ok(Sky::gensky(kind, &sun, a.turbidity, a.ground_reflectance))
+    let Some(kind) = kind else {
+        let dn = a
+            .direct_normal
+            .ok_or_else(|| need("--direct-normal for perez"))?;
+        let dh = a
+            .diffuse_horizontal
+            .ok_or_else(|| need("--diffuse-horizontal for perez"))?;
+        let input = if a.sky_lux {
+            PerezInput::Illuminance {
+                direct_normal: dn,
+                diffuse_horizontal: dh,
+            }
+        } else {
+            PerezInput::Irradiance {
+                direct_normal: dn,
+                diffuse_horizontal: dh,
+            }
+        };
+        let opts = PerezOptions {
+            ground_reflectance: a.ground_reflectance,
+            ..PerezOptions::default()
+        };
+        let sky = PerezSky::gendaylit(input, &sun, day_number(m, d), &opts)?;
+        if let Some(why) = sky.dark {
+            eprintln!("candela: warning: the Perez sky is dark: {why}");
+        }
+        return Ok(SkyModel::Perez(sky));
+    };
+    if a.direct_normal.is_some() || a.diffuse_horizontal.is_some() {
+        bail!("--direct-normal and --diffuse-horizontal need --sky perez");
+    }
+    Ok(SkyModel::Cie(Sky::gensky(
+        kind,
+        &sun,
+        a.turbidity,
+        a.ground_reflectance,
+    )))
 }
 
 /// Options of `candela render`.

@@ -6,7 +6,47 @@
 use crate::geometry::{Sphere, Triangle};
 use crate::math::{v3, V3};
 use candela_scene::ies::dist::Distribution;
+use candela_scene::perez::PerezSky;
 use candela_scene::sky::Sky;
+
+/// A sky model the environment can hold: gensky's CIE skies or gendaylit's Perez sky.
+#[derive(Debug, Clone)]
+pub enum SkyModel {
+    Cie(Sky),
+    Perez(PerezSky),
+}
+
+impl SkyModel {
+    /// Sky radiance (W/sr/m², Radiance units, no sun) towards unit `d`.
+    pub fn radiance(&self, d: [f64; 3]) -> f64 {
+        match self {
+            SkyModel::Cie(s) => s.radiance(d),
+            SkyModel::Perez(s) => s.radiance(d),
+        }
+    }
+    /// Unit direction to the sun.
+    pub fn sun(&self) -> [f64; 3] {
+        match self {
+            SkyModel::Cie(s) => s.sun,
+            SkyModel::Perez(s) => s.sun,
+        }
+    }
+    /// Radiance of the solar disc, when the sun is up and part of the model.
+    pub fn solar_radiance(&self) -> Option<f64> {
+        match self {
+            SkyModel::Cie(s) => s.solar_radiance,
+            SkyModel::Perez(s) => s.solar_radiance,
+        }
+    }
+    /// Diameter of the solar disc in degrees as the generator writes it (gensky 0.5,
+    /// gendaylit 0.533).
+    pub fn sun_diameter(&self) -> f64 {
+        match self {
+            SkyModel::Cie(_) => 0.5,
+            SkyModel::Perez(s) => s.sun_diameter,
+        }
+    }
+}
 use std::f32::consts::PI;
 
 /// How an emitter's radiance depends on direction.
@@ -89,7 +129,7 @@ impl Sun {
 /// Sky (with ground glow below the horizon) and sun.
 #[derive(Debug, Clone)]
 pub struct Environment {
-    pub sky: Sky,
+    pub sky: SkyModel,
     /// Rendering-space colour of one Radiance unit of sky radiance.
     pub colour: V3,
     pub sun: Option<Sun>,
@@ -97,11 +137,12 @@ pub struct Environment {
 }
 
 impl Environment {
-    /// An environment from a gensky sky; the sun disc has the 0.5° diameter of gensky's `source`.
-    pub fn new(sky: Sky, sky_colour: V3, sun_colour: V3) -> Environment {
-        let sun = sky.solar_radiance.map(|s| Sun {
-            dir: V3::from_f64(sky.sun).normalized(),
-            cos_max: 0.25f64.to_radians().cos() as f32,
+    /// An environment from a sky model; the sun disc has the diameter its generator's
+    /// `source` line gives.
+    pub fn new(sky: SkyModel, sky_colour: V3, sun_colour: V3) -> Environment {
+        let sun = sky.solar_radiance().map(|s| Sun {
+            dir: V3::from_f64(sky.sun()).normalized(),
+            cos_max: (0.5 * sky.sun_diameter()).to_radians().cos() as f32,
             radiance: sun_colour * s as f32,
         });
         let table = DirectionTable::new(64, 128, |d| sky.radiance(d.to_f64()) as f32);

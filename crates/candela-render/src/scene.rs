@@ -491,9 +491,9 @@ impl Scene {
 }
 
 impl Scene {
-    /// Adds a gensky sky (and its sun) as the environment, in the scene's colours:
-    /// both daylight components take the D65 spectrum.
-    pub fn set_sky(&mut self, sky: candela_scene::sky::Sky) {
+    /// Adds a sky (and its sun) as the environment, in the scene's colours: both
+    /// daylight components take the D65 spectrum.
+    pub fn set_sky(&mut self, sky: crate::light::SkyModel) {
         let d65 = candela_color::illuminant::by_name("D65").expect("D65 is tabulated");
         let c = self
             .colour
