@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Renderer benchmarks, each printing a ratio against Radiance on this machine in this run:
 #  1. equal-error speed on the demo office: rpict at the settings `rad` derives for
-#     QUALITY=MEDIUM (printed), its RMS error against a converged reference, and the time
+#     QUALITY=MEDIUM, DETAIL=MEDIUM, VARIABILITY=HIGH, INDIRECT=2 (the usual choice for a
+#     daylit interior; printed), its RMS error against a converged reference, and the time
 #     candela render needs for the same RMS error (raw and --denoise);
 #  2. primary-ray throughput on a 1M-triangle height field vs rtrace -ab 0 (obj2mesh);
 #  3. BVH build of 10M triangles: time and peak memory.
@@ -27,39 +28,18 @@ SCENE=crates/candela-cli/src/demo_scene
 cp "$SCENE"/office.mgf "$SCENE"/troffer.ies "$SCENE"/office.vf "$W"/
 SKY=(--sky clear --date 2026-03-21 --time 10:30 --lat 52 --lon 4.4 --tz 1)
 now() { date +%s.%N; }
-rmse() { # relative RMS of luminance between two pictures
-    "$PY" - "$1" "$2" <<'PY'
+rmse() { # relative RMS of luminance between two pictures (decoded by candela into sRGB PFM)
+    "$CANDELA" convert "$1" "$W/a.pfm" 2>/dev/null
+    "$CANDELA" convert "$2" "$W/b.pfm" 2>/dev/null
+    "$PY" - "$W/a.pfm" "$W/b.pfm" <<'PY'
 import sys, numpy as np
 def read(p):
     b = open(p, "rb").read()
-    i = b.index(b"\n\n") + 2
-    hdr = b[:i].decode("latin-1")
-    j = b.index(b"\n", i)
-    res = b[i:j].split()
-    h, w = int(res[1]), int(res[3])
-    data = np.frombuffer(b[j + 1:], np.uint8)
-    out = np.zeros((h, w, 4), np.uint8)
-    pos = 0
-    for y in range(h):
-        if data[pos] == 2 and data[pos + 1] == 2:
-            pos += 4
-            for c in range(4):
-                x = 0
-                while x < w:
-                    n = int(data[pos]); pos += 1
-                    if n > 128:
-                        n -= 128; out[y, x:x + n, c] = data[pos]; pos += 1
-                    else:
-                        out[y, x:x + n, c] = data[pos:pos + n]; pos += n
-                    x += n
-        else:
-            out[y] = data[pos:pos + 4 * w].reshape(w, 4); pos += 4 * w
-    e = out[..., 3].astype(np.int32)
-    f = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
-    rgb = out[..., :3] * f[..., None]
-    srgb = "PRIMARIES=" in hdr
-    k = [0.2126, 0.7152, 0.0722] if srgb else [0.265, 0.670, 0.065]
-    return 179 * (rgb @ np.array(k))
+    head, dims, scale, data = b.split(b"\n", 3)
+    w, h = map(int, dims.split())
+    a = np.frombuffer(data, "<f4" if float(scale) < 0 else ">f4").reshape(h, w, 3)
+    # The PFM scale is +-1/EXPOSURE: values times |scale| are radiance.
+    return 179 * abs(float(scale)) * (a @ np.array([0.2126, 0.7152, 0.0722]))
 a, b = read(sys.argv[1]), read(sys.argv[2])
 print(np.sqrt(np.mean((a - b) ** 2)) / b.mean())
 PY
@@ -92,6 +72,7 @@ scene= sky.rad office.rad
 QUALITY= MEDIUM
 DETAIL= MEDIUM
 VARIABILITY= HIGH
+INDIRECT= 2
 RESOLUTION= $RES
 view= office -vf office.vf
 OCTREE= o.oct
@@ -100,7 +81,7 @@ RPICT=$(cd "$W" && rad -n o.rif | grep rpict | sed 's/^[[:space:]]*//; s/ > .*//
 PFILT=$(cd "$W" && rad -n o.rif | grep pfilt | sed 's/^[[:space:]]*//; s/ o_office.unf.*//')
 echo "rad QUALITY=MEDIUM gives: $RPICT | $PFILT"
 (cd "$W" && oconv sky.rad office.rad > o.oct)
-t0=$(now); (cd "$W" && $RPICT -vf office.vf > o.unf 2>/dev/null && $PFILT o.unf > rpict.hdr); t1=$(now)
+t0=$(now); (cd "$W" && $RPICT > o.unf && $PFILT o.unf > rpict.hdr); t1=$(now)
 T_RPICT=$(echo "$t0 $t1" | awk '{print $2-$1}')
 XY=$(getinfo -d < "$W/rpict.hdr" | awk '{print $4, $2}')
 read -r X Y <<<"$XY"
@@ -155,10 +136,11 @@ print(f"{2 * (n - 1) ** 2} triangles, {m} rays")
 PY
 (cd "$W" && obj2mesh hf.obj hf.rtm && printf 'void plastic ground\n0\n0\n5 .5 .5 .5 0 0\nground mesh hf\n1 hf.rtm\n0\n0\n' > hf.rad && oconv hf.rad > hf.oct)
 : > "$W/none.txt"
-t_load_r=$(best rtrace -h -ab 0 "$W/hf.oct" < "$W/none.txt")
-t_r=$( { t0=$(now); rtrace -h -ab 0 "$W/hf.oct" < "$W/rays.txt" > /dev/null; t1=$(now); echo "$t0 $t1" | awk '{print $2-$1}'; } )
-t_load_c=$( { t0=$(now); "$CANDELA" trace "$W/hf.mgf" --spp 1 --bounces 0 < "$W/none.txt" > /dev/null; t1=$(now); echo "$t0 $t1" | awk '{print $2-$1}'; } )
-t_c=$( { t0=$(now); "$CANDELA" trace "$W/hf.mgf" --spp 1 --bounces 0 < "$W/rays.txt" > /dev/null; t1=$(now); echo "$t0 $t1" | awk '{print $2-$1}'; } )
+timed() { local t0 t1; t0=$(now); "$@" > /dev/null; t1=$(now); echo "$t0 $t1" | awk '{print $2-$1}'; }
+t_load_r=$(cd "$W" && timed rtrace -h -ab 0 hf.oct < none.txt)
+t_r=$(cd "$W" && timed rtrace -h -ab 0 hf.oct < rays.txt)
+t_load_c=$(cd "$W" && timed "$CANDELA" trace hf.mgf --spp 1 --bounces 0 < none.txt 2>/dev/null)
+t_c=$(cd "$W" && timed "$CANDELA" trace hf.mgf --spp 1 --bounces 0 < rays.txt 2>/dev/null)
 echo "rtrace -ab 0: load ${t_load_r} s, total ${t_r} s; candela trace --bounces 0: load ${t_load_c} s, total ${t_c} s"
 echo "primary-ray ratio (ray time, load subtracted): $(echo "$t_r $t_load_r $t_c $t_load_c" | awk '{printf "%.2f", ($1-$2)/($3-$4)}')x (target >= 3x)"
 
