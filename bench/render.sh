@@ -7,7 +7,8 @@
 #  2. primary-ray throughput on a 1M-triangle height field vs rtrace -ab 0 (obj2mesh);
 #  3. BVH build of 10M triangles: time and peak memory.
 # Environment: RES (picture size, default 512), REF_SPP (reference samples/pixel, 1024),
-# TRIS (triangles for 2, default 1000000), BVH_TRIS (for 3, default 10000000).
+# TRIS (triangles for 2, default 1000000), BVH_TRIS (for 3, default 10000000); SKIP_EQUAL=1
+# skips part 1 (the slow one).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source bench/common.sh
@@ -45,6 +46,7 @@ print(np.sqrt(np.mean((a - b) ** 2)) / b.mean())
 PY
 }
 
+if [ -z "${SKIP_EQUAL:-}" ]; then
 echo "== 1. equal-error speed, demo office at ${RES}x${RES} =="
 (cd "$W" && mgf2rad office.mgf > office.rad 2>/dev/null)
 (cd "$W" && gensky 3 21 10.5 -y 2026 +s -a 52 -o -4.4 -m -15 > sky.rad && cat >> sky.rad <<'SKY'
@@ -109,6 +111,7 @@ for mode in raw denoise; do
     fi
 done
 
+fi
 echo "== 2. primary rays on a ${TRIS}-triangle height field =="
 "$PY" - "$W" "$TRIS" <<'PY'
 import sys, math, numpy as np
@@ -135,7 +138,8 @@ np.savetxt(f"{w}/rays.txt", np.hstack([p, d]), fmt="%.5f")
 print(f"{2 * (n - 1) ** 2} triangles, {m} rays")
 PY
 (cd "$W" && obj2mesh hf.obj hf.rtm && printf 'void plastic ground\n0\n0\n5 .5 .5 .5 0 0\nground mesh hf\n1 hf.rtm\n0\n0\n' > hf.rad && oconv hf.rad > hf.oct)
-: > "$W/none.txt"
+# "Load" is a run with one ray: rtrace reads a mesh instance only when a ray first meets it.
+head -n 1 "$W/rays.txt" > "$W/none.txt"
 timed() { local t0 t1; t0=$(now); "$@" > /dev/null; t1=$(now); echo "$t0 $t1" | awk '{print $2-$1}'; }
 t_load_r=$(cd "$W" && timed rtrace -h -ab 0 hf.oct < none.txt)
 t_r=$(cd "$W" && timed rtrace -h -ab 0 hf.oct < rays.txt)
