@@ -12,29 +12,13 @@ use super::to_rad::ONE_SIDED_THICKNESS;
 use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
-use std::fmt::{self, Write};
+use std::fmt::Write;
 
 /// Vertices remembered for reuse before the table starts over (`rad2mgf`'s `NVERTS`).
 pub const VERTEX_TABLE: usize = 16000;
 
 /// A Radiance input error with its place.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RadError {
-    /// File name as given.
-    pub file: String,
-    /// 1-based line of the offending word.
-    pub line: usize,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for RadError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}: {}", self.file, self.line, self.message)
-    }
-}
-
-impl std::error::Error for RadError {}
+pub type RadError = super::located::LocatedError;
 
 /// Length unit of the Radiance input (`rad2mgf -d`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

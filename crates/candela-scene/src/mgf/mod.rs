@@ -13,6 +13,7 @@ pub mod entity;
 pub mod error;
 pub mod from_rad;
 pub mod lexer;
+pub mod located;
 pub mod obj;
 pub mod parser;
 pub mod rad_color;

@@ -17,27 +17,11 @@ use candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
 use std::borrow::Cow;
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
-use std::fmt::{self, Write};
+use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// An OBJ or MTL input error with its place.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObjError {
-    /// File name as given.
-    pub file: String,
-    /// 1-based line (0 when the file could not be read).
-    pub line: usize,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl fmt::Display for ObjError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}: {}", self.file, self.line, self.message)
-    }
-}
-
-impl std::error::Error for ObjError {}
+/// A Wavefront OBJ input error with its place.
+pub type ObjError = super::located::LocatedError;
 
 /// One MTL material, as read.
 #[derive(Debug, Clone, PartialEq)]
