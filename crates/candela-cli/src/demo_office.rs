@@ -102,6 +102,7 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
         settings: Settings::default(),
         time_limit: Some(s.time_limit),
         denoise: true,
+        irradiance: false,
     };
     eprintln!(
         "rendering {w} x {h}, up to {} samples/pixel within {} s (Ctrl-C writes what is done)",

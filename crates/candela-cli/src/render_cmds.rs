@@ -288,6 +288,10 @@ pub struct RenderArgs {
     /// (--spp stays the most). (`--time` is the sky's clock time.)
     #[arg(long)]
     pub time_limit: Option<f64>,
+    /// Irradiance picture, as rpict -i: each pixel is the irradiance (W/m², so 179·Y
+    /// is illuminance in lux) on the surface it sees; `candela falsecolor -i` maps it.
+    #[arg(short = 'i', long)]
+    pub irradiance: bool,
     /// Full spectral rendering: 41 wavelengths from 380 to 780 nm, three per pass through
     /// the renderer, added up with the CIE 1931 colour-matching functions (the reference
     /// for the RGB modes; 14 times the work). Not with --denoise.
@@ -420,6 +424,7 @@ fn options_of(a: &RenderArgs) -> Result<RenderOptions> {
         },
         time_limit: a.time_limit,
         denoise: a.denoise,
+        irradiance: a.irradiance,
     })
 }
 

@@ -222,3 +222,50 @@ fn trace_rejects_malformed_lines_with_their_number() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("stdin:2"));
 }
+
+#[test]
+fn irradiance_picture_holds_illuminance() {
+    // rpict -i semantics: looking down at the floor centre of the cube, 179·Y of each
+    // pixel is the floor illuminance there (Radiance: 19.23 lx at the centre).
+    let d = scratch("irr");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let out = d.join("irr.hdr");
+    let r = candela(&[
+        "render",
+        p(&scene),
+        "-o",
+        p(&out),
+        "-i",
+        "-vp",
+        "0.5",
+        "0.5",
+        "0.9",
+        "-vd",
+        "0",
+        "0",
+        "-1",
+        "-vu",
+        "0",
+        "1",
+        "0",
+        "-vh",
+        "5",
+        "-vv",
+        "5",
+        "-x",
+        "4",
+        "-y",
+        "4",
+        "--spp",
+        "1024",
+        "-q",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let info = String::from_utf8_lossy(&candela(&["info", "--json", p(&out)]).stdout).to_string();
+    let v: serde_json::Value = serde_json::from_str(&info).unwrap();
+    let mean = v["luminance_cd_m2"]["mean"]
+        .as_f64()
+        .expect("mean luminance in the JSON");
+    assert!((mean / 19.23 - 1.0).abs() < 0.03, "{mean}");
+}

@@ -33,6 +33,9 @@ pub struct RenderOptions {
     /// Filter the noise with the edge-avoiding à-trous wavelet filter
     /// ([`crate::denoise`]); the unfiltered picture is kept in [`Rendered::raw`].
     pub denoise: bool,
+    /// Irradiance picture (rpict `-i`): each pixel holds the irradiance (W/m²) on the
+    /// first surface its ray meets, facing the camera; black where the ray meets none.
+    pub irradiance: bool,
     /// Wall-clock budget in seconds: no pass is started that would end after it
     /// (`spp` stays the most).
     pub time_limit: Option<f64>,
@@ -63,6 +66,25 @@ pub struct Rendered {
     /// Was it stopped before the end?
     pub stopped: bool,
     pub total_samples: u64,
+}
+
+/// Irradiance on the first surface along a camera ray, on its side facing the camera
+/// (thin panes are looked through, as rpict -i does with glass).
+fn irradiance_at_hit(scene: &Scene, ray: &Ray, smp: &mut Sampler, s: &Settings) -> V3 {
+    let mut r = *ray;
+    for _ in 0..16 {
+        let Some(h) = scene.intersect(&r, f32::INFINITY) else {
+            return V3::ZERO;
+        };
+        if scene.materials[h.material as usize].is_pane() {
+            r = Ray::new(crate::math::offset_origin(h.p, h.ng, r.d), r.d);
+            continue;
+        }
+        let n = if h.front { h.ns } else { -h.ns };
+        let p = crate::math::offset_origin(h.p, h.ng, -r.d);
+        return crate::integrator::irradiance(scene, p, n, smp, s);
+    }
+    V3::ZERO
 }
 
 /// Radiance's `normaspect` with square pixels: shrinks one of `x`, `y` so the
@@ -184,13 +206,20 @@ pub fn render(
                         let c = match proj.ray(px, py) {
                             Some((o, d)) => {
                                 let ray = Ray::new(V3::from_f64(o), V3::from_f64(d).normalized());
-                                let (c, f) = radiance_and_features(
-                                    scene,
-                                    ray,
-                                    &mut smp,
-                                    &opts.settings,
-                                    opts.denoise,
-                                );
+                                let (c, f) = if opts.irradiance {
+                                    (
+                                        irradiance_at_hit(scene, &ray, &mut smp, &opts.settings),
+                                        Features::default(),
+                                    )
+                                } else {
+                                    radiance_and_features(
+                                        scene,
+                                        ray,
+                                        &mut smp,
+                                        &opts.settings,
+                                        opts.denoise,
+                                    )
+                                };
                                 if opts.denoise {
                                     let a = &mut feat[x];
                                     a.albedo += f.albedo;
