@@ -221,17 +221,7 @@ fn make_sky(a: &SceneArgs, kind: &str) -> Result<candela_render::light::SkyModel
         let dh = a
             .diffuse_horizontal
             .ok_or_else(|| need("--diffuse-horizontal for perez"))?;
-        let input = if a.sky_lux {
-            PerezInput::Illuminance {
-                direct_normal: dn,
-                diffuse_horizontal: dh,
-            }
-        } else {
-            PerezInput::Irradiance {
-                direct_normal: dn,
-                diffuse_horizontal: dh,
-            }
-        };
+        let input = PerezInput::new(dn, dh, a.sky_lux);
         let opts = PerezOptions {
             ground_reflectance: a.ground_reflectance,
             ..PerezOptions::default()

@@ -344,17 +344,7 @@ fn run_perez(a: SkyArgs, (y, m, d): (i32, u32, u32), hour: f64) -> Result<()> {
             a.ground_reflectance
         );
     }
-    let input = if a.lux {
-        PerezInput::Illuminance {
-            direct_normal: dn,
-            diffuse_horizontal: dh,
-        }
-    } else {
-        PerezInput::Irradiance {
-            direct_normal: dn,
-            diffuse_horizontal: dh,
-        }
-    };
+    let input = PerezInput::new(dn, dh, a.lux);
     let site = Site {
         latitude: a.lat,
         longitude: a.lon,

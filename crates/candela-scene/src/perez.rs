@@ -95,6 +95,23 @@ pub enum PerezInput {
     },
 }
 
+impl PerezInput {
+    /// Irradiances (W/m²) or, with `lux`, illuminances: gendaylit's `-W` or `-L`.
+    pub fn new(direct_normal: f64, diffuse_horizontal: f64, lux: bool) -> PerezInput {
+        if lux {
+            PerezInput::Illuminance {
+                direct_normal,
+                diffuse_horizontal,
+            }
+        } else {
+            PerezInput::Irradiance {
+                direct_normal,
+                diffuse_horizontal,
+            }
+        }
+    }
+}
+
 /// Options with gendaylit's defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PerezOptions {

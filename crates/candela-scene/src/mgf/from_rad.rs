@@ -331,18 +331,7 @@ impl FromRad {
                     .chunks(3)
                     .map(|c| self.vertex([c[0], c[1], c[2]]))
                     .collect();
-                let mut line = String::from("f");
-                let mut width = 1;
-                for n in &names {
-                    if width > 72 {
-                        line.push_str(" \\\n ");
-                        width = 1;
-                    }
-                    line.push(' ');
-                    line.push_str(n);
-                    width += n.len() + 1;
-                }
-                let _ = writeln!(self.out, "{line}");
+                let _ = writeln!(self.out, "{}", super::writer::face_line(&names));
             }
             "cone" | "cup" => {
                 if f.len() != 8 {

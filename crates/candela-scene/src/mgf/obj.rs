@@ -468,18 +468,7 @@ impl ObjToMgf {
             refs.push((vi, ni));
         }
         let names: Vec<String> = refs.iter().map(|(v, n)| self.vertex_name(*v, *n)).collect();
-        let mut l = String::from("f");
-        let mut width = 1;
-        for n in &names {
-            if width > 72 {
-                l.push_str(" \\\n ");
-                width = 1;
-            }
-            l.push(' ');
-            l.push_str(n);
-            width += n.len() + 1;
-        }
-        let _ = writeln!(self.out, "{l}");
+        let _ = writeln!(self.out, "{}", super::writer::face_line(&names));
         self.faces += 1;
         Ok(())
     }

@@ -173,3 +173,20 @@ impl<W: Write> Handler for Writer<W> {
         self.line(args)
     }
 }
+
+/// An `f` entity naming `vertices`, continued with `\\` past about 72 columns (the
+/// line length MGF readers accept comfortably).
+pub fn face_line(vertices: &[String]) -> String {
+    let mut line = String::from("f");
+    let mut width = 1;
+    for n in vertices {
+        if width > 72 {
+            line.push_str(" \\\n ");
+            width = 1;
+        }
+        line.push(' ');
+        line.push_str(n);
+        width += n.len() + 1;
+    }
+    line
+}
