@@ -8,6 +8,33 @@ use crate::error::{ErrorKind, ImageError, Position, Result};
 /// Largest number of pixels any reader accepts (refused before allocating), 2^30.
 pub const MAX_PIXELS: u64 = 1 << 30;
 
+/// A zeroed buffer of `len` pixel values for a decoder to fill.
+///
+/// Large pictures are hundreds of megabytes of fresh pages; on Linux the buffer asks for
+/// transparent huge pages (`madvise(MADV_HUGEPAGE)`, which systems with THP in "madvise"
+/// mode only grant on request), so filling it costs a few hundred page faults instead
+/// of tens of thousands. The advice is only a hint: where it is refused nothing changes.
+pub fn pixel_buffer(len: usize) -> Vec<f32> {
+    let data = vec![0f32; len];
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = len * std::mem::size_of::<f32>();
+        if bytes >= 4 * HUGE {
+            let begin = (data.as_ptr() as usize).next_multiple_of(HUGE);
+            let end = (data.as_ptr() as usize + bytes) / HUGE * HUGE;
+            if end > begin {
+                // SAFETY: the range lies inside the allocation `data` owns; MADV_HUGEPAGE
+                // changes how its pages are backed, not their contents.
+                unsafe {
+                    libc::madvise(begin as *mut libc::c_void, end - begin, libc::MADV_HUGEPAGE);
+                }
+            }
+        }
+    }
+    data
+}
+
 /// Largest width or height any reader accepts.
 pub const MAX_DIMENSION: u32 = 1 << 20;
 

@@ -6,7 +6,15 @@
 //! rounding of mantissas, its RLE choices (so files match byte for byte), and every
 //! header line kept as provenance.
 
+mod scanline;
+
 use rayon::prelude::*;
+
+use scanline::{
+    edit_planes, encode_scanline, floats_to_planes, planar_pixel, planes_to_floats, read_scanline,
+    rle_scanline_end,
+};
+pub use scanline::{float_to_rgbe, rgbe_to_float};
 
 use crate::error::{ErrorKind, ImageError, Position, Result};
 use crate::image::{check_dimensions, Channels, Colorimetry, Image, RADIANCE_SCALE};
@@ -137,78 +145,6 @@ fn numbers(text: &str) -> Option<Vec<f64>> {
         .collect()
 }
 
-/// RGBE bytes of a colour, as Radiance's `setcolr` makes them (truncated mantissas,
-/// negative components 0; values past the exponent range saturate).
-#[inline]
-pub fn float_to_rgbe(c: [f32; 3]) -> [u8; 4] {
-    // NaN and negatives become 0 (`f32::max` returns the other operand for NaN).
-    let (r, g, b) = (c[0].max(0.0), c[1].max(0.0), c[2].max(0.0));
-    let d = r.max(g).max(b);
-    // Radiance compares in double precision.
-    if (d as f64) <= 1e-32 {
-        return [0, 0, 0, 0];
-    }
-    if !d.is_finite() {
-        return [255, 255, 255, 255];
-    }
-    // Radiance: d = frexp(d, &e) * 256 / d, which is exactly 2^(8 - e). d is a normal f32
-    // here (above 1e-32), so e comes from its exponent bits, and the products r * 2^(8-e)
-    // are exact in f32 as they are in Radiance's double arithmetic.
-    let e = ((d.to_bits() >> 23) & 0xff) as i32 - 126;
-    if e + 128 > 255 {
-        return [255, 255, 255, 255]; // beyond the exponent byte: saturate
-    }
-    let k = f32::from_bits(((127 + 8 - e) as u32) << 23);
-    [(r * k) as u8, (g * k) as u8, (b * k) as u8, (e + 128) as u8]
-}
-
-/// frexp for positive finite normal or subnormal doubles: d = m · 2^e, m in [0.5, 1).
-#[cfg(test)]
-fn frexp(d: f64) -> (f64, i32) {
-    let bits = d.to_bits();
-    let exp_bits = ((bits >> 52) & 0x7ff) as i32;
-    if exp_bits == 0 {
-        let (m, e) = frexp(d * 2f64.powi(64));
-        return (m, e - 64);
-    }
-    let e = exp_bits - 1022;
-    let m = f64::from_bits((bits & !(0x7ff << 52)) | (1022u64 << 52));
-    (m, e)
-}
-
-/// 2^(e - 136) for every exponent byte e (entry 0 unused), as exact f32 bit patterns.
-const EXPONENT_SCALE: [f32; 256] = {
-    let mut t = [0f32; 256];
-    let mut e = 1;
-    while e < 256 {
-        let p = e as i32 - 136; // -135 ..= 119
-        t[e] = if p >= -126 {
-            f32::from_bits(((p + 127) as u32) << 23)
-        } else {
-            f32::from_bits(1u32 << (p + 149))
-        };
-        e += 1;
-    }
-    t
-};
-
-/// The colour of RGBE bytes, as Radiance's `colr_color` gives it: (m + 0.5) · 2^(e-136).
-#[inline]
-pub fn rgbe_to_float(p: [u8; 4]) -> [f32; 3] {
-    if p[3] == 0 {
-        return [0.0; 3];
-    }
-    // 2^(e - 136) is exact in f32 for every e in 1..=255 (down to the subnormal 2^-135),
-    // and (m + 0.5) has 9 significant bits, so one f32 multiply rounds the exact product
-    // just as Radiance's double product stored into a float does.
-    let k = EXPONENT_SCALE[p[3] as usize];
-    [
-        (p[0] as f32 + 0.5) * k,
-        (p[1] as f32 + 0.5) * k,
-        (p[2] as f32 + 0.5) * k,
-    ]
-}
-
 /// A cursor over the file bytes that reports offsets in errors.
 struct Cursor<'a> {
     bytes: &'a [u8],
@@ -296,137 +232,6 @@ fn parse_resolution(line: &str, position: Position) -> Result<(Orientation, u32,
         w as u32,
         h as u32,
     ))
-}
-
-/// The end offset of a valid new-RLE scanline of `n` pixels starting at `pos`, or None
-/// when it is not a run-length scanline or its codes are not valid.
-fn rle_scanline_end(bytes: &[u8], pos: usize, n: usize) -> Option<usize> {
-    match bytes.get(pos..pos + 4) {
-        Some(&[2, 2, hi, lo])
-            if (MIN_RLE_WIDTH..=MAX_RLE_WIDTH).contains(&n)
-                && hi & 0x80 == 0
-                && ((hi as usize) << 8 | lo as usize) == n => {}
-        _ => return None,
-    }
-    let mut p = pos + 4;
-    for _ in 0..4 {
-        let mut i = 0;
-        while i < n {
-            let code = *bytes.get(p)? as usize;
-            p += 1;
-            if code > 128 {
-                i += code - 128;
-                p += 1;
-            } else {
-                if code == 0 {
-                    return None;
-                }
-                i += code;
-                p += code;
-            }
-            if i > n {
-                return None;
-            }
-        }
-    }
-    (p <= bytes.len()).then_some(p)
-}
-
-/// Decode one scanline of `n` pixels into `out` (4 bytes per pixel); returns the
-/// encoding it used.
-fn read_scanline(c: &mut Cursor, n: usize, out: &mut [u8], s: usize) -> Result<Encoding> {
-    let start = c.pos;
-    let head = c.bytes.get(c.pos..c.pos + 4);
-    if let Some(&[2, 2, hi, lo]) = head {
-        if (MIN_RLE_WIDTH..=MAX_RLE_WIDTH).contains(&n) && hi & 0x80 == 0 {
-            let len = ((hi as usize) << 8) | lo as usize;
-            if len != n {
-                return Err(ImageError::malformed(
-                    format!("run-length scanline of {len} pixels in a {n}-pixel picture"),
-                    Position::Scanline(s),
-                ));
-            }
-            c.pos += 4;
-            for comp in 0..4 {
-                let mut i = 0;
-                while i < n {
-                    let code = c.byte("a run-length scanline")? as usize;
-                    if code > 128 {
-                        let run = code - 128;
-                        let v = c.byte("a run-length scanline")?;
-                        if i + run > n {
-                            return Err(ImageError::malformed(
-                                format!("run of {run} goes past the end of the scanline (component {comp}, pixel {i})"),
-                                Position::Byte(c.pos as u64 - 2),
-                            ));
-                        }
-                        for k in i..i + run {
-                            out[4 * k + comp] = v;
-                        }
-                        i += run;
-                    } else {
-                        if code == 0 || i + code > n {
-                            return Err(ImageError::malformed(
-                                format!(
-                                    "bad literal count {code} at pixel {i} of component {comp}"
-                                ),
-                                Position::Byte(c.pos as u64 - 1),
-                            ));
-                        }
-                        let lit = c.take(code, "a run-length scanline")?;
-                        for (k, &v) in lit.iter().enumerate() {
-                            out[4 * (i + k) + comp] = v;
-                        }
-                        i += code;
-                    }
-                }
-            }
-            return Ok(Encoding::NewRle);
-        }
-    }
-    // Flat pixels, possibly with old-style repeat markers.
-    let mut encoding = Encoding::Flat;
-    let mut i = 0;
-    let mut shift = 0u32;
-    while i < n {
-        let p = c.take(4, "a scanline")?;
-        if p[0] == 1 && p[1] == 1 && p[2] == 1 {
-            if i == 0 {
-                return Err(ImageError::malformed(
-                    "repeat marker with no pixel before it",
-                    Position::Byte(c.pos as u64 - 4),
-                ));
-            }
-            encoding = Encoding::OldRle;
-            let count = (p[3] as usize)
-                .checked_shl(shift)
-                .filter(|_| shift < 32)
-                .unwrap_or(usize::MAX);
-            if count > n - i {
-                return Err(ImageError::malformed(
-                    format!("repeat of {count} pixels goes past the end of the scanline"),
-                    Position::Byte(c.pos as u64 - 4),
-                ));
-            }
-            let prev = [
-                out[4 * (i - 1)],
-                out[4 * (i - 1) + 1],
-                out[4 * (i - 1) + 2],
-                out[4 * (i - 1) + 3],
-            ];
-            for k in i..i + count {
-                out[4 * k..4 * k + 4].copy_from_slice(&prev);
-            }
-            i += count;
-            shift += 8;
-        } else {
-            out[4 * i..4 * i + 4].copy_from_slice(p);
-            i += 1;
-            shift = 0;
-        }
-    }
-    let _ = start;
-    Ok(encoding)
 }
 
 /// Read a Radiance picture from bytes.
@@ -600,16 +405,14 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
         };
         read_scanline(&mut sc, n_len, line, s).map(|_| ())
     };
-    let mut data = vec![0f32; w * h * 3];
+    let mut data = crate::image::pixel_buffer(w * h * 3);
     if orientation == Orientation::STANDARD {
         // File scanline s is image row s: no intermediate picture.
         data.par_chunks_mut(w * 3).enumerate().try_for_each_init(
             || vec![0u8; n_len * 4],
             |line, (s, row)| {
                 decode_line(s, line)?;
-                for (d, p) in row.chunks_exact_mut(3).zip(line.chunks_exact(4)) {
-                    d.copy_from_slice(&rgbe_to_float([p[0], p[1], p[2], p[3]]));
-                }
+                planes_to_floats(line, n_len, row);
                 Ok::<(), ImageError>(())
             },
         )?;
@@ -622,8 +425,8 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
             for x in 0..w {
                 // Find the file position of top-down (x, y).
                 let (s, i) = file_position(&orientation, x, y, w, h);
-                let p = &raw[(s * n_len + i) * 4..(s * n_len + i) * 4 + 4];
-                row[3 * x..3 * x + 3].copy_from_slice(&rgbe_to_float([p[0], p[1], p[2], p[3]]));
+                let line = &raw[s * n_len * 4..(s + 1) * n_len * 4];
+                row[3 * x..3 * x + 3].copy_from_slice(&rgbe_to_float(planar_pixel(line, n_len, i)));
             }
         });
     }
@@ -676,107 +479,6 @@ impl Default for WriteOptions {
             encoding: Encoding::NewRle,
             orientation: Orientation::STANDARD,
             software: format!("candela {}", env!("CARGO_PKG_VERSION")),
-        }
-    }
-}
-
-/// Append one component of a scanline in Radiance's adaptive run-length code: runs of
-/// at least four equal bytes become run codes (up to 127), everything between them
-/// literal blocks of up to 128; a short run of 2 or 3 right before a long one is also
-/// coded as a run, exactly as Radiance's `fwritecolrs` chooses.
-fn rle_component(bytes: &[u8], out: &mut Vec<u8>) {
-    let n = bytes.len();
-    let mut j = 0;
-    while j < n {
-        // Find the next run of at least MIN_RUN starting at or after j.
-        let mut beg = j;
-        let mut cnt = 0;
-        while beg < n {
-            // Skip eight single-byte groups at a time where no two neighbours are equal
-            // (the common case in noisy data); the groups found are the same.
-            while beg + 9 <= n {
-                let a = u64::from_le_bytes(bytes[beg..beg + 8].try_into().expect("8 bytes"));
-                let b = u64::from_le_bytes(bytes[beg + 1..beg + 9].try_into().expect("8 bytes"));
-                let x = a ^ b;
-                let has_zero_byte =
-                    x.wrapping_sub(0x0101_0101_0101_0101) & !x & 0x8080_8080_8080_8080;
-                if has_zero_byte != 0 {
-                    break;
-                }
-                beg += 8;
-            }
-            if beg >= n {
-                cnt = 0;
-                break;
-            }
-            cnt = 1;
-            while cnt < 127 && beg + cnt < n && bytes[beg + cnt] == bytes[beg] {
-                cnt += 1;
-            }
-            if cnt >= MIN_RUN {
-                break;
-            }
-            beg += cnt;
-        }
-        // A short run of identical bytes filling all of j..beg is sent as a run.
-        if beg - j > 1 && beg - j < MIN_RUN && bytes[j + 1..beg].iter().all(|&b| b == bytes[j]) {
-            out.push((128 + beg - j) as u8);
-            out.push(bytes[j]);
-            j = beg;
-        }
-        while j < beg {
-            let c = (beg - j).min(128);
-            out.push(c as u8);
-            out.extend_from_slice(&bytes[j..j + c]);
-            j += c;
-        }
-        if cnt >= MIN_RUN && beg < n {
-            out.push((128 + cnt) as u8);
-            out.push(bytes[beg]);
-            j = beg + cnt;
-        } else {
-            j = beg;
-        }
-    }
-}
-
-/// Encode one scanline of RGBE pixels.
-fn encode_scanline(pixels: &[[u8; 4]], encoding: Encoding, out: &mut Vec<u8>) {
-    let n = pixels.len();
-    if encoding != Encoding::NewRle || !(MIN_RLE_WRITE_WIDTH..=MAX_RLE_WIDTH).contains(&n) {
-        if encoding == Encoding::OldRle {
-            encode_old_rle(pixels, out);
-        } else {
-            for p in pixels {
-                out.extend_from_slice(p);
-            }
-        }
-        return;
-    }
-    out.extend_from_slice(&[2, 2, (n >> 8) as u8, (n & 0xff) as u8]);
-    let mut comp = vec![0u8; n];
-    for k in 0..4 {
-        for (c, p) in comp.iter_mut().zip(pixels) {
-            *c = p[k];
-        }
-        rle_component(&comp, out);
-    }
-}
-
-/// Old-style repeat markers for runs of identical pixels (for writing test files).
-fn encode_old_rle(pixels: &[[u8; 4]], out: &mut Vec<u8>) {
-    let mut i = 0;
-    while i < pixels.len() {
-        out.extend_from_slice(&pixels[i]);
-        let mut run = 0;
-        while i + 1 + run < pixels.len() && pixels[i + 1 + run] == pixels[i] && run < 255 {
-            run += 1;
-        }
-        if run >= 2 && pixels[i][..3] != [1, 1, 1] {
-            out.extend_from_slice(&[1, 1, 1, run as u8]);
-            i += 1 + run;
-        } else {
-            i += 1;
         }
     }
 }
@@ -870,34 +572,41 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     out.extend_from_slice(o.resolution_line(img.width(), img.height()).as_bytes());
     out.push(b'\n');
     let (n_scan, n_len) = if o.x_major { (w, h) } else { (h, w) };
-    let scanlines: Vec<Vec<u8>> = (0..n_scan)
+    // Scanlines are encoded in parallel in groups (one planar buffer per worker) and
+    // appended in order.
+    const GROUP: usize = 16;
+    let groups: Vec<Vec<u8>> = (0..n_scan.div_ceil(GROUP))
         .into_par_iter()
-        .map(|s| {
-            let pixels: Vec<[u8; 4]> = if o == Orientation::STANDARD {
-                // Fast path: file scanline s is image row s, left to right.
-                let row = img.row(s as u32);
-                match img.channels() {
-                    Channels::Y => row.iter().map(|&v| float_to_rgbe([v, v, v])).collect(),
-                    ch => row
-                        .chunks_exact(ch.count())
-                        .map(|p| float_to_rgbe([p[0], p[1], p[2]]))
-                        .collect(),
+        .map_init(
+            || vec![0u8; n_len * 4],
+            |line, g| {
+                let mut buf = Vec::with_capacity(n_len * 4 * GROUP);
+                for s in g * GROUP..(g * GROUP + GROUP).min(n_scan) {
+                    if o == Orientation::STANDARD {
+                        // Fast path: file scanline s is image row s, left to right.
+                        let row = img.row(s as u32);
+                        match img.channels() {
+                            Channels::Y => floats_to_planes::<1>(row, n_len, line),
+                            Channels::Rgb => floats_to_planes::<3>(row, n_len, line),
+                            Channels::Rgba => floats_to_planes::<4>(row, n_len, line),
+                        }
+                    } else {
+                        for i in 0..n_len {
+                            let (x, y) = o.pixel(s, i, w, h);
+                            let q = float_to_rgbe(img.rgb(x as u32, y as u32));
+                            for (k, &v) in q.iter().enumerate() {
+                                line[k * n_len + i] = v;
+                            }
+                        }
+                    }
+                    encode_scanline(line, n_len, options.encoding, &mut buf);
                 }
-            } else {
-                (0..n_len)
-                    .map(|i| {
-                        let (x, y) = o.pixel(s, i, w, h);
-                        float_to_rgbe(img.rgb(x as u32, y as u32))
-                    })
-                    .collect()
-            };
-            let mut buf = Vec::with_capacity(n_len * 4);
-            encode_scanline(&pixels, options.encoding, &mut buf);
-            buf
-        })
+                buf
+            },
+        )
         .collect();
-    for s in scanlines {
-        out.extend_from_slice(&s);
+    for g in groups {
+        out.extend_from_slice(&g);
     }
     Ok(out)
 }
@@ -1010,19 +719,36 @@ pub fn stream_convert<R: std::io::Read, W: std::io::Write>(
     out.push(b'\n');
     output.write_all(&out).map_err(io_err)?;
 
-    // Scanlines: keep a window of at least one worst-case scanline in `buf`; decode a
-    // batch of scanlines in order (runs hide where the next one starts), then convert
-    // and re-encode the batch in parallel and write it in order.
+    // Scanlines, a batch at a time: find where each scanline of the batch ends (walking
+    // run codes is cheap; a scanline that is not valid run-length code is decoded here,
+    // in order, so that its exact error is reported), then decode, convert and re-encode
+    // the batch in parallel and write it in order. `buf` holds the batch's bytes: memory
+    // stays proportional to the width.
     const BATCH: usize = 64;
     let need = max_scanline_bytes(n_len);
     let mut start = header_end;
     let mut base = 0u64; // file offset of buf[0]
     let mut eof = false;
     let mut raw = vec![0u8; n_len * 4 * BATCH];
+    let mut spans: Vec<Option<(usize, usize)>> = Vec::with_capacity(BATCH);
+    // Radiance's ra_xyze converts in float (its COLORMAT) and scales in double.
+    let edit = scanline::ColourEdit {
+        matrix: matrix.map_or([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], |m| {
+            m.0.map(|row| row.map(|v| v as f32))
+        }),
+        has_matrix: matrix.is_some(),
+        factor,
+    };
     let passthrough = matrix.is_none() && factor == 1.0;
     let mut s = 0;
     while s < n_scan {
         let count = BATCH.min(n_scan - s);
+        if start > need.max(1 << 16) {
+            buf.drain(..start);
+            base += start as u64;
+            start = 0;
+        }
+        spans.clear();
         for line in raw.chunks_exact_mut(n_len * 4).take(count) {
             while buf.len() - start < need && !eof {
                 let n = input.read(&mut chunk).map_err(io_err)?;
@@ -1031,58 +757,53 @@ pub fn stream_convert<R: std::io::Read, W: std::io::Write>(
                 }
                 buf.extend_from_slice(&chunk[..n]);
             }
-            let mut c = Cursor {
-                bytes: &buf[start..],
-                pos: 0,
-            };
-            let window_base = base + start as u64;
-            read_scanline(&mut c, n_len, line, s).map_err(|e| match e.position {
-                Position::Byte(b) => ImageError {
-                    position: Position::Byte(b + window_base),
-                    ..e
-                },
-                _ => ImageError {
-                    position: Position::Scanline(s),
-                    ..e
-                },
-            })?;
-            start += c.pos;
-            if start > need.max(1 << 16) {
-                buf.drain(..start);
-                base += start as u64;
-                start = 0;
+            if let Some(end) = rle_scanline_end(&buf, start, n_len) {
+                spans.push(Some((start, end)));
+                start = end;
+            } else {
+                let mut c = Cursor {
+                    bytes: &buf[start..],
+                    pos: 0,
+                };
+                let window_base = base + start as u64;
+                read_scanline(&mut c, n_len, line, s).map_err(|e| match e.position {
+                    Position::Byte(b) => ImageError {
+                        position: Position::Byte(b + window_base),
+                        ..e
+                    },
+                    _ => ImageError {
+                        position: Position::Scanline(s),
+                        ..e
+                    },
+                })?;
+                spans.push(None);
+                start += c.pos;
             }
             s += 1;
         }
-        let encoded: Vec<Vec<u8>> = raw
-            .par_chunks_exact(n_len * 4)
-            .take(count)
-            .map(|line| {
-                let pixels: Vec<[u8; 4]> = line
-                    .chunks_exact(4)
-                    .map(|q| {
-                        let q = [q[0], q[1], q[2], q[3]];
-                        if passthrough {
-                            return q;
-                        }
-                        let mut v = rgbe_to_float(q);
-                        if let Some(m) = &matrix {
-                            let t = m.apply([v[0] as f64, v[1] as f64, v[2] as f64]);
-                            v = [t[0] as f32, t[1] as f32, t[2] as f32];
-                        }
-                        if factor != 1.0 {
-                            v = v.map(|c| (c as f64 * factor) as f32);
-                        }
-                        float_to_rgbe(v)
-                    })
-                    .collect();
+        let first = s - count;
+        let encoded: Vec<Result<Vec<u8>>> = raw
+            .par_chunks_exact_mut(n_len * 4)
+            .zip(spans.par_iter())
+            .enumerate()
+            .map(|(k, (line, span))| {
+                if let Some((a, b)) = *span {
+                    let mut c = Cursor {
+                        bytes: &buf[..b],
+                        pos: a,
+                    };
+                    read_scanline(&mut c, n_len, line, first + k)?;
+                }
+                if !passthrough {
+                    edit_planes(line, n_len, &edit);
+                }
                 let mut out = Vec::with_capacity(n_len * 4);
-                encode_scanline(&pixels, options.encoding, &mut out);
-                out
+                encode_scanline(line, n_len, options.encoding, &mut out);
+                Ok(out)
             })
             .collect();
         for e in encoded {
-            output.write_all(&e).map_err(io_err)?;
+            output.write_all(&e?).map_err(io_err)?;
         }
     }
     output.flush().map_err(io_err)?;
@@ -1107,60 +828,6 @@ mod tests {
             }
         }
         Image::from_data(w, h, Channels::Rgb, data).unwrap()
-    }
-
-    #[test]
-    fn rgbe_conversion_matches_radiance_rules() {
-        assert_eq!(float_to_rgbe([1.0, 0.5, 0.25]), [128, 64, 32, 129]);
-        assert_eq!(float_to_rgbe([0.0, 0.0, 0.0]), [0, 0, 0, 0]);
-        assert_eq!(float_to_rgbe([-1.0, 1.0, f32::NAN]), [0, 128, 0, 129]);
-        assert_eq!(
-            rgbe_to_float([128, 64, 32, 129]),
-            [1.003_906_3, 0.503_906_25, 0.253_906_25]
-        );
-        // Decoding then encoding is the identity on canonical pixels.
-        for p in [[200u8, 13, 0, 140], [255, 255, 255, 200], [128, 1, 77, 100]] {
-            assert_eq!(float_to_rgbe(rgbe_to_float(p)), p);
-        }
-        assert_eq!(frexp(1.0), (0.5, 1));
-        assert_eq!(frexp(3.0), (0.75, 2));
-        let (m, e) = frexp(1e-310);
-        assert!((0.5..1.0).contains(&m) && e == -1029, "{m} {e}");
-    }
-
-    /// Radiance's setcolr in double precision, written out literally.
-    fn setcolr_reference(c: [f32; 3]) -> [u8; 4] {
-        let clean = |v: f32| {
-            if v.is_nan() || v <= 0.0 {
-                0.0
-            } else {
-                v as f64
-            }
-        };
-        let (r, g, b) = (clean(c[0]), clean(c[1]), clean(c[2]));
-        let d = r.max(g).max(b);
-        if d <= 1e-32 {
-            return [0, 0, 0, 0];
-        }
-        let (m, e) = frexp(d);
-        if e + 128 > 255 {
-            return [255, 255, 255, 255];
-        }
-        let k = m * 256.0 / d;
-        [(r * k) as u8, (g * k) as u8, (b * k) as u8, (e + 128) as u8]
-    }
-
-    proptest::proptest! {
-        #[test]
-        fn integer_encoding_equals_radiance_double_arithmetic(
-            r in proptest::num::f32::ANY, g in proptest::num::f32::ANY, b in proptest::num::f32::ANY,
-            s in 0.0f32..1.0, k in -40i32..40) {
-            proptest::prop_assert_eq!(float_to_rgbe([r, g, b]), setcolr_reference([r, g, b]));
-            // Values near one another (the common case) and across the exponent range.
-            let base = 10f32.powi(k);
-            let c = [base, base * s, base * s * s];
-            proptest::prop_assert_eq!(float_to_rgbe(c), setcolr_reference(c));
-        }
     }
 
     #[test]
@@ -1219,20 +886,6 @@ mod tests {
         bytes.extend_from_slice(&[128, 128, 128, 129]);
         let (img, _) = decode(&bytes).unwrap();
         assert_eq!(img.exposure, 6.0);
-    }
-
-    #[test]
-    fn rle_runs_are_coded_like_radiance() {
-        let mut out = Vec::new();
-        rle_component(&[5, 5, 5, 5, 5, 1, 2, 3, 3, 9], &mut out);
-        assert_eq!(out, vec![133, 5, 5, 1, 2, 3, 3, 9]);
-        out.clear();
-        // A short run (2) right before a long run is sent as a run.
-        rle_component(&[7, 7, 4, 4, 4, 4], &mut out);
-        assert_eq!(out, vec![130, 7, 132, 4]);
-        out.clear();
-        rle_component(&[1; 300], &mut out);
-        assert_eq!(out, vec![255, 1, 255, 1, 174, 1]);
     }
 
     #[test]
