@@ -7,7 +7,11 @@
 //!     [--encoding logluv32|logluv24|logl16|float32|uint16|uint8] [--big-endian]
 //!     [--rows-per-strip N] IN.f32 OUT.tif
 //! tiff_roundtrip decode IN.tif OUT.f32
+//! tiff_roundtrip time IN.tif OUT.tif
 //! ```
+//!
+//! `time` (benchmark) reads IN.tif, decodes it to floats, encodes them as 32-bit LogLuv
+//! and writes OUT.tif, and prints the seconds of each step as JSON.
 //!
 //! Raw files are little-endian f32 values, interleaved, top row first, no header. `decode`
 //! prints one JSON line describing the image and the file (encoding, compression, ...).
@@ -21,7 +25,8 @@ fn usage() -> String {
     "usage: tiff_roundtrip encode --width W --height H [--channels rgb|rgba|y] \
      [--colorimetry xyz|srgb|radiance|aces] [--stonits S] \
      [--encoding logluv32|logluv24|logl16|float32|uint16|uint8] [--big-endian] \
-     [--rows-per-strip N] IN.f32 OUT.tif\n       tiff_roundtrip decode IN.tif OUT.f32"
+     [--rows-per-strip N] IN.f32 OUT.tif\n       tiff_roundtrip decode IN.tif OUT.f32\n       \
+     tiff_roundtrip time IN.tif OUT.tif"
         .into()
 }
 
@@ -125,11 +130,41 @@ fn decode(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+fn time(args: &[String]) -> Result<(), String> {
+    let [input, output] = args else {
+        return Err(usage());
+    };
+    let t = std::time::Instant::now();
+    let bytes = std::fs::read(input).map_err(|e| format!("{input}: {e}"))?;
+    let t_read = t.elapsed().as_secs_f64();
+    let (img, _) = tiff::decode(&bytes).map_err(|e| e.in_file(input).to_string())?;
+    let t_decode = t.elapsed().as_secs_f64();
+    let opts = TiffWriteOptions {
+        encoding: TiffEncoding::LogLuv32,
+        ..TiffWriteOptions::default()
+    };
+    let out = tiff::encode(&img, &opts).map_err(|e| e.to_string())?;
+    let t_encode = t.elapsed().as_secs_f64();
+    std::fs::write(output, out).map_err(|e| format!("{output}: {e}"))?;
+    let t_write = t.elapsed().as_secs_f64();
+    let line = serde_json::json!({
+        "read": t_read,
+        "decode": t_decode - t_read,
+        "encode": t_encode - t_decode,
+        "write": t_write - t_encode,
+    });
+    println!("{line}");
+    // The pictures are not freed one by one: the process ends here.
+    std::mem::forget(img);
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("encode") => encode(&args[1..]),
         Some("decode") => decode(&args[1..]),
+        Some("time") => time(&args[1..]),
         _ => Err(usage()),
     };
     match result {

@@ -16,23 +16,38 @@ pub const MAX_PIXELS: u64 = 1 << 30;
 /// of tens of thousands. The advice is only a hint: where it is refused nothing changes.
 pub fn pixel_buffer(len: usize) -> Vec<f32> {
     let data = vec![0f32; len];
+    advise_huge_pages(data.as_ptr() as usize, len * std::mem::size_of::<f32>());
+    data
+}
+
+/// An empty byte buffer with room for `capacity` bytes of encoded file, with the same
+/// huge-page advice as [`pixel_buffer`].
+pub fn file_buffer(capacity: usize) -> Vec<u8> {
+    let data = Vec::with_capacity(capacity);
+    advise_huge_pages(data.as_ptr() as usize, capacity);
+    data
+}
+
+/// Ask for huge pages over the 2 MiB-aligned interior of `bytes` bytes at `start`
+/// (Linux only; small buffers are left alone).
+fn advise_huge_pages(start: usize, bytes: usize) {
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 2 << 20;
-        let bytes = len * std::mem::size_of::<f32>();
         if bytes >= 4 * HUGE {
-            let begin = (data.as_ptr() as usize).next_multiple_of(HUGE);
-            let end = (data.as_ptr() as usize + bytes) / HUGE * HUGE;
+            let begin = start.next_multiple_of(HUGE);
+            let end = (start + bytes) / HUGE * HUGE;
             if end > begin {
-                // SAFETY: the range lies inside the allocation `data` owns; MADV_HUGEPAGE
-                // changes how its pages are backed, not their contents.
+                // SAFETY: the range lies inside an allocation the caller owns;
+                // MADV_HUGEPAGE changes how its pages are backed, not their contents.
                 unsafe {
                     libc::madvise(begin as *mut libc::c_void, end - begin, libc::MADV_HUGEPAGE);
                 }
             }
         }
     }
-    data
+    #[cfg(not(target_os = "linux"))]
+    let _ = (start, bytes);
 }
 
 /// Largest width or height any reader accepts.

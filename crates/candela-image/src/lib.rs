@@ -10,6 +10,7 @@ pub mod ldr;
 pub mod openexr;
 pub mod pfm;
 pub mod radiance;
+mod runs;
 pub mod stats;
 pub mod tiff;
 pub mod view;

@@ -560,7 +560,7 @@ fn decode_inner(bytes: &[u8]) -> Result<(Image, ExrInfo)> {
     // Decompress and convert in parallel, a batch of blocks at a time (memory stays
     // bounded by the batch), then copy the rows into place.
     let nc = sel.channels.count();
-    let mut data = vec![0f32; w * h * nc];
+    let mut data = crate::image::pixel_buffer(w * h * nc);
     let mut seen: HashSet<(usize, usize)> = HashSet::new();
     let mut covered = 0usize;
     let batch = rayon::current_num_threads().max(1) * 4;

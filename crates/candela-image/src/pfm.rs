@@ -181,7 +181,7 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, PfmInfo)> {
         ));
     }
     let raster = &bytes[start..start + need];
-    let mut data = vec![0f32; w * h * c];
+    let mut data = crate::image::pixel_buffer(w * h * c);
     data.par_chunks_mut(w * c).enumerate().for_each(|(y, row)| {
         // Image row y (top-down) is file row h - 1 - y (bottom-up).
         let src = &raster[(h - 1 - y) * row_bytes..(h - y) * row_bytes];

@@ -555,7 +555,7 @@ fn write_header(h: &HeaderFields, options: &WriteOptions, out: &mut Vec<u8>) {
 /// as RGBE (with PRIMARIES when not the Radiance standard), grey as equal RGB. Alpha
 /// is not representable and is dropped.
 pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
-    let mut out = Vec::with_capacity(img.width() as usize * img.height() as usize * 3 + 512);
+    let mut out = crate::image::file_buffer(img.width() as usize * img.height() as usize * 3 + 512);
     write_header(
         &HeaderFields {
             colorimetry: img.colorimetry,

@@ -8,6 +8,7 @@
 
 use super::{Cursor, Encoding, MAX_RLE_WIDTH, MIN_RLE_WIDTH, MIN_RLE_WRITE_WIDTH, MIN_RUN};
 use crate::error::{ImageError, Position, Result};
+use crate::runs::{run_length, skip_singletons};
 
 /// The largest f32 that Radiance's `d <= 1e-32` test (in double precision) sends to 0.
 const ZERO_AT_OR_BELOW: f32 = {
@@ -344,19 +345,7 @@ fn rle_component(bytes: &[u8], out: &mut Vec<u8>) {
         let mut beg = j;
         let mut cnt = 0;
         while beg < n {
-            // Skip eight single-byte groups at a time where no two neighbours are equal
-            // (the common case in noisy data); the groups found are the same.
-            while beg + 9 <= n {
-                let a = u64::from_le_bytes(bytes[beg..beg + 8].try_into().expect("8 bytes"));
-                let b = u64::from_le_bytes(bytes[beg + 1..beg + 9].try_into().expect("8 bytes"));
-                let x = a ^ b;
-                let has_zero_byte =
-                    x.wrapping_sub(0x0101_0101_0101_0101) & !x & 0x8080_8080_8080_8080;
-                if has_zero_byte != 0 {
-                    break;
-                }
-                beg += 8;
-            }
+            beg = skip_singletons(bytes, beg);
             if beg >= n {
                 cnt = 0;
                 break;
@@ -387,24 +376,6 @@ fn rle_component(bytes: &[u8], out: &mut Vec<u8>) {
             j = beg;
         }
     }
-}
-
-/// How many bytes at the start of `bytes` (not empty) equal the first, compared eight
-/// at a time.
-#[inline]
-fn run_length(bytes: &[u8]) -> usize {
-    let first = bytes[0];
-    let pattern = u64::from_le_bytes([first; 8]);
-    let mut cnt = 1;
-    while cnt + 8 <= bytes.len() {
-        let word = u64::from_le_bytes(bytes[cnt..cnt + 8].try_into().expect("8 bytes"));
-        let differ = word ^ pattern;
-        if differ != 0 {
-            return cnt + (differ.trailing_zeros() / 8) as usize;
-        }
-        cnt += 8;
-    }
-    cnt + bytes[cnt..].iter().take_while(|&&b| b == first).count()
 }
 
 /// Encode one planar scanline of `n` RGBE pixels.
@@ -566,12 +537,5 @@ mod tests {
         out.clear();
         rle_component(&[1; 300], &mut out);
         assert_eq!(out, vec![255, 1, 255, 1, 174, 1]);
-        assert_eq!(run_length(&[3]), 1);
-        assert_eq!(run_length(&[3; 127]), 127);
-        for k in 1..40 {
-            let mut v = vec![9u8; k];
-            v.extend_from_slice(&[8, 9, 9]);
-            assert_eq!(run_length(&v), k, "{k}");
-        }
     }
 }

@@ -18,6 +18,7 @@ use std::f64::consts::{LN_2, PI};
 use std::sync::OnceLock;
 
 use crate::error::{ImageError, Position, Result};
+use crate::runs::{run_length, skip_singletons};
 
 /// u' of the neutral (equal-energy) white libtiff substitutes for black or invalid colour.
 pub const U_NEUTRAL: f64 = 0.210526316;
@@ -90,15 +91,26 @@ pub fn uv_grid() -> &'static [UvRow] {
 #[inline]
 pub fn logl16_to_y(p16: u16) -> f64 {
     let le = p16 & 0x7fff;
-    if le == 0 {
-        return 0.0;
-    }
-    let y = (LN_2 / 256.0 * (le as f64 + 0.5) - LN_2 * 64.0).exp();
-    if p16 & 0x8000 == 0 {
+    let y = logl16_table()[le as usize];
+    // Code 0 is +0 whatever its sign bit.
+    if p16 & 0x8000 == 0 || le == 0 {
         y
     } else {
         -y
     }
+}
+
+/// |Y| of every 15-bit LogL code, computed once with libtiff's expression (the decoders
+/// look codes up instead of calling `exp` per pixel; the values are the same).
+fn logl16_table() -> &'static [f64; 0x8000] {
+    static TABLE: OnceLock<Box<[f64; 0x8000]>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = Box::new([0.0; 0x8000]);
+        for (le, y) in t.iter_mut().enumerate().skip(1) {
+            *y = (LN_2 / 256.0 * (le as f64 + 0.5) - LN_2 * 64.0).exp();
+        }
+        t
+    })
 }
 
 /// 16-bit LogL code of a luminance (App. E Eq. 4a): Le = floor(256 (log2 |Y| + 64)) with
@@ -114,12 +126,74 @@ pub fn logl16_from_y(y: f64) -> u16 {
         return 0xffff;
     }
     if y > 5.4136769e-20 {
-        return (256.0 * (y.log2() + 64.0)) as i32 as u16;
+        return logl16_magnitude(y);
     }
     if y < -5.4136769e-20 {
-        return 0x8000 | (256.0 * ((-y).log2() + 64.0)) as i32 as u16;
+        return 0x8000 | logl16_magnitude(-y);
     }
     0
+}
+
+/// floor(256 (log2 y + 64)) for y inside LogL16's range, exactly as libtiff's
+/// `(int)(256.*(log2(Y)+64.))` computes it, without a `log2` call for nearly every y.
+///
+/// y = 2^e · m with m in [1, 2), so the code is 256 (e + 64) + k with k the number of
+/// the steps 2^(j/256), j = 1..=255, at or below m. The top eight mantissa bits give k
+/// to within one or two steps (a table), one or two comparisons finish it. libtiff's
+/// floating-point expression differs from the exact value by under 1e-11 code units, so
+/// the two floors agree unless m lies within a relative 1e-9 of a step (about 4e-7
+/// codes); only there is libtiff's expression evaluated, so the result is libtiff's
+/// in every case.
+#[inline]
+fn logl16_magnitude(y: f64) -> u16 {
+    let steps = log_steps();
+    let bits = y.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i32 - 1023;
+    let m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let mut k = steps.first_step[((bits >> 44) & 0xff) as usize] as usize;
+    // A bucket (1/256 of an octave in m) holds at most two step boundaries; counting
+    // without branches avoids mispredictions on noisy data.
+    k += (m >= steps.value[k + 1]) as usize;
+    k += (m >= steps.value[k + 1]) as usize;
+    if m < steps.guard_above[k] || m > steps.guard_below[k + 1] {
+        return (256.0 * (y.log2() + 64.0)) as i32 as u16;
+    }
+    (256 * (e + 64) + k as i32) as u16
+}
+
+/// The steps 2^(j/256) of a LogL16 octave and, per top-eight-bit mantissa bucket, the
+/// step at the bucket's start.
+struct LogSteps {
+    value: [f64; 257],
+    /// value · (1 + 1e-9) and value · (1 - 1e-9): the band around each step where
+    /// libtiff's own expression decides.
+    guard_above: [f64; 257],
+    guard_below: [f64; 257],
+    first_step: [u8; 256],
+}
+
+fn log_steps() -> &'static LogSteps {
+    static STEPS: OnceLock<LogSteps> = OnceLock::new();
+    STEPS.get_or_init(|| {
+        let mut value = [0.0; 257];
+        for (j, v) in value.iter_mut().enumerate() {
+            *v = (j as f64 / 256.0).exp2();
+        }
+        value[0] = 1.0;
+        value[256] = 2.0;
+        let mut first_step = [0u8; 256];
+        for (b, f) in first_step.iter_mut().enumerate() {
+            let m = 1.0 + b as f64 / 256.0;
+            *f = (0..256).rev().find(|&j| value[j] <= m).unwrap_or(0) as u8;
+        }
+        const BAND: f64 = 1e-9;
+        LogSteps {
+            value,
+            guard_above: value.map(|v| v * (1.0 + BAND)),
+            guard_below: value.map(|v| v * (1.0 - BAND)),
+            first_step,
+        }
+    })
 }
 
 /// Luminance of a 10-bit log code of the 24-bit pixel (App. E Eq. 1b):
@@ -299,9 +373,31 @@ fn clean(xyz: [f32; 3]) -> [f64; 3] {
 #[inline]
 pub fn logluv32_to_xyz(p: u32) -> [f32; 3] {
     let l = logl16_to_y((p >> 16) as u16);
-    let u = 1.0 / UV_SCALE * (((p >> 8) & 0xff) as f64 + 0.5);
-    let v = 1.0 / UV_SCALE * ((p & 0xff) as f64 + 0.5);
-    xyz_from_luv(l, u, v)
+    if l <= 0.0 {
+        return [0.0; 3];
+    }
+    // X/Y and Z/Y of the (ue, ve) cell, as xyz_from_luv computes them.
+    let [xr, zr] = uv32_ratios()[(p & 0xffff) as usize];
+    [(xr * l) as f32, l as f32, (zr * l) as f32]
+}
+
+/// x/y and (1 - x - y)/y for every (ue, ve) byte pair of the 32-bit format, computed
+/// once with the arithmetic of `xyz_from_luv` (libtiff's), so decoding multiplies
+/// instead of dividing three times per pixel and gives the same values.
+fn uv32_ratios() -> &'static [[f64; 2]] {
+    static TABLE: OnceLock<Vec<[f64; 2]>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..0x10000u32)
+            .map(|c| {
+                let u = 1.0 / UV_SCALE * ((c >> 8) as f64 + 0.5);
+                let v = 1.0 / UV_SCALE * ((c & 0xff) as f64 + 0.5);
+                let s = 1.0 / (6.0 * u - 16.0 * v + 12.0);
+                let x = 9.0 * u * s;
+                let y = 4.0 * v * s;
+                [x / y, (1.0 - x - y) / y]
+            })
+            .collect()
+    })
 }
 
 /// The 32-bit LogLuv pixel of XYZ (libtiff `LogLuv32fromXYZ`, no dithering): LogL16 of Y,
@@ -365,48 +461,62 @@ pub fn luv48_to_xyz(p: [u16; 3]) -> [f32; 3] {
 /// (a negative luminance) never starts a run; that is reproduced too (it only costs a
 /// little compression).
 pub fn rle_encode_row(pixels: &[u32], planes: usize, out: &mut Vec<u8>) {
+    let mut plane_bytes = vec![0u8; pixels.len()];
+    for plane in (0..planes).rev() {
+        let shift = 8 * plane as u32;
+        for (b, &p) in plane_bytes.iter_mut().zip(pixels) {
+            *b = (p >> shift) as u8;
+        }
+        rle_encode_plane(&plane_bytes, planes == 2 && plane == 1, out);
+    }
+}
+
+/// One byte plane of an SGILOG row (see `rle_encode_row`); `signed_top` marks the LogL16
+/// high-byte plane, whose bytes of 0x80 or more never run.
+fn rle_encode_plane(bytes: &[u8], signed_top: bool, out: &mut Vec<u8>) {
     const MIN_RUN: usize = 4;
     const MAX_RUN: usize = 129;
     const MAX_LITERAL: usize = 127;
-    let n = pixels.len();
-    for plane in (0..planes).rev() {
-        let shift = 8 * plane as u32;
-        let byte = |i: usize| (pixels[i] >> shift) as u8;
-        let signed_top = planes == 2 && plane == 1;
-        // Whether pixel j continues a run of pixel i's byte.
-        let same = |i: usize, j: usize| byte(j) == byte(i) && !(signed_top && byte(i) >= 0x80);
-        let mut i = 0;
-        while i < n {
-            // Find the next run of at least MIN_RUN at or after i.
-            let mut beg = i;
-            let mut run = 0;
-            while beg < n {
-                run = 1;
-                while run < MAX_RUN && beg + run < n && same(beg, beg + run) {
-                    run += 1;
-                }
-                if run >= MIN_RUN {
-                    break;
-                }
-                beg += run;
+    let n = bytes.len();
+    // Whether byte j continues a run of byte i's value.
+    let same = |i: usize, j: usize| bytes[j] == bytes[i] && !(signed_top && bytes[i] >= 0x80);
+    let mut i = 0;
+    while i < n {
+        // Find the next run of at least MIN_RUN at or after i.
+        let mut beg = i;
+        let mut run = 0;
+        while beg < n {
+            beg = skip_singletons(bytes, beg);
+            if beg >= n {
+                run = 0;
+                break;
             }
-            // A short run filling everything between i and the long run.
-            if beg - i > 1 && beg - i < MIN_RUN && (i + 1..beg).all(|j| same(i, j)) {
-                out.push((128 - 2 + beg - i) as u8);
-                out.push(byte(i));
-                i = beg;
-            }
-            while i < beg {
-                let count = (beg - i).min(MAX_LITERAL);
-                out.push(count as u8);
-                out.extend((i..i + count).map(byte));
-                i += count;
-            }
+            run = if signed_top && bytes[beg] >= 0x80 {
+                1
+            } else {
+                run_length(&bytes[beg..(beg + MAX_RUN).min(n)])
+            };
             if run >= MIN_RUN {
-                out.push((128 - 2 + run) as u8);
-                out.push(byte(beg));
-                i = beg + run;
+                break;
             }
+            beg += run;
+        }
+        // A short run filling everything between i and the long run.
+        if beg - i > 1 && beg - i < MIN_RUN && (i + 1..beg).all(|j| same(i, j)) {
+            out.push((128 - 2 + beg - i) as u8);
+            out.push(bytes[i]);
+            i = beg;
+        }
+        while i < beg {
+            let count = (beg - i).min(MAX_LITERAL);
+            out.push(count as u8);
+            out.extend_from_slice(&bytes[i..i + count]);
+            i += count;
+        }
+        if run >= MIN_RUN {
+            out.push((128 - 2 + run) as u8);
+            out.push(bytes[beg]);
+            i = beg + run;
         }
     }
 }
@@ -524,6 +634,47 @@ mod tests {
             }
         }
         assert_eq!(logl16_from_y(logl16_to_y(0x7ffe)), 0x7fff);
+        assert_eq!(logl16_to_y(0x8000).to_bits(), 0f64.to_bits());
+    }
+
+    #[test]
+    fn logl16_coding_equals_libtiffs_expression() {
+        let libtiff = |y: f64| (256.0 * (y.log2() + 64.0)) as i32 as u16;
+        // Every step boundary and its neighbours in several octaves, then a sweep.
+        for e in [-60, -20, -1, 0, 1, 7, 40, 62] {
+            for j in 0..=256 {
+                let t = 2f64.powi(e) * (j as f64 / 256.0).exp2();
+                let mut v = t;
+                for _ in 0..4 {
+                    v = f64::from_bits(v.to_bits() - 1);
+                }
+                for _ in 0..9 {
+                    if v > 5.4136769e-20 && v < 1.8371976e19 {
+                        assert_eq!(logl16_from_y(v), libtiff(v), "{v:e}");
+                        assert_eq!(logl16_from_y(-v), 0x8000 | libtiff(v), "{v:e}");
+                    }
+                    v = f64::from_bits(v.to_bits() + 1);
+                }
+            }
+        }
+        let mut y = 6e-20f64;
+        while y < 1.8e19 {
+            assert_eq!(logl16_from_y(y), libtiff(y), "{y:e}");
+            y *= 1.000_37;
+        }
+    }
+
+    #[test]
+    fn logluv32_table_decoding_equals_the_formula() {
+        for le in [1u32, 9000, 16384, 20000, 0x7ffe, 0x8000 | 16384] {
+            for uv in (0..0x10000u32).step_by(7) {
+                let p = le << 16 | uv;
+                let l = logl16_to_y(le as u16);
+                let u = 1.0 / UV_SCALE * ((uv >> 8) as f64 + 0.5);
+                let v = 1.0 / UV_SCALE * ((uv & 0xff) as f64 + 0.5);
+                assert_eq!(logluv32_to_xyz(p), xyz_from_luv(l, u, v), "{p:#x}");
+            }
+        }
     }
 
     #[test]

@@ -997,7 +997,7 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, TiffInfo)> {
         }
     }
 
-    let mut data = vec![0f32; fw * fh * nch];
+    let mut data = crate::image::pixel_buffer(fw * fh * nch);
     let chunk = rps * fw * nch;
     let results: Vec<Result<()>> = if !planar_separate {
         data.par_chunks_mut(chunk)
@@ -1321,32 +1321,28 @@ pub fn encode(img: &Image, opts: &TiffWriteOptions) -> Result<Vec<u8>> {
     };
     // Pixel values to store, channels per pixel, and how.
     enum Src {
-        Xyz(Vec<[f32; 3]>),
+        /// XYZ made row by row: from grey, from XYZ as stored, or through a matrix.
+        Xyz(Option<candela_color::Mat3>),
         Grey(Vec<f32>),
-        Samples(Vec<f32>, usize),
+        /// The image's own samples, this many per pixel.
+        Samples(usize),
     }
     let enc = opts.encoding;
     let src = match enc {
         TiffEncoding::LogLuv32 | TiffEncoding::LogLuv24 => {
-            let px: Vec<[f32; 3]> = if img.channels() == Channels::Y {
-                img.data().iter().map(|&y| [y; 3]).collect()
+            let to_xyz = if img.channels() == Channels::Y || img.colorimetry == Colorimetry::Xyz {
+                None
             } else {
-                let mut xyz = img.clone();
-                xyz.convert_colorimetry(Colorimetry::Xyz)?;
-                let c = xyz.channels().count();
-                xyz.data()
-                    .chunks_exact(c)
-                    .map(|p| [p[0], p[1], p[2]])
-                    .collect()
+                Some(img.colorimetry.to_xyz_matrix()?)
             };
-            Src::Xyz(px)
+            Src::Xyz(to_xyz)
         }
         TiffEncoding::LogL16 => {
             let y = img.luminance_values()?;
             Src::Grey(y.into_iter().map(|v| v as f32).collect())
         }
         TiffEncoding::Float32 | TiffEncoding::Uint16 | TiffEncoding::Uint8 => {
-            Src::Samples(img.data().to_vec(), img.channels().count())
+            Src::Samples(img.channels().count())
         }
         other => {
             return Err(ImageError::new(
@@ -1359,7 +1355,7 @@ pub fn encode(img: &Image, opts: &TiffWriteOptions) -> Result<Vec<u8>> {
     let spp = match &src {
         Src::Xyz(_) => 3,
         Src::Grey(_) => 1,
-        Src::Samples(_, c) => *c,
+        Src::Samples(c) => *c,
     };
     let sample_bytes = match enc {
         TiffEncoding::Float32 => 4,
@@ -1374,52 +1370,74 @@ pub fn encode(img: &Image, opts: &TiffWriteOptions) -> Result<Vec<u8>> {
         .min(h);
     let n_strips = h.div_ceil(rps);
 
+    let channels = img.channels();
+    let nch = channels.count();
     let strips: Vec<Vec<u8>> = (0..n_strips)
         .into_par_iter()
-        .map(|k| {
-            let y0 = k * rps;
-            let y1 = (y0 + rps).min(h);
-            let mut out = Vec::new();
-            match &src {
-                Src::Xyz(px) => {
-                    for y in y0..y1 {
-                        let row = &px[y * w..(y + 1) * w];
-                        if enc == TiffEncoding::LogLuv32 {
-                            let codes: Vec<u32> =
-                                row.iter().map(|&p| logluv::logluv32_from_xyz(p)).collect();
-                            logluv::rle_encode_row(&codes, 4, &mut out);
-                        } else {
-                            for &p in row {
-                                let c = logluv::logluv24_from_xyz(p);
-                                out.extend_from_slice(&[(c >> 16) as u8, (c >> 8) as u8, c as u8]);
+        .map_init(
+            || (vec![[0f32; 3]; w], vec![0u32; w]),
+            |(xyz_row, codes), k| {
+                let y0 = k * rps;
+                let y1 = (y0 + rps).min(h);
+                let mut out = Vec::new();
+                match &src {
+                    Src::Xyz(to_xyz) => {
+                        for y in y0..y1 {
+                            let row = &img.data()[y * w * nch..(y + 1) * w * nch];
+                            // The same arithmetic as Image::convert_colorimetry, per row.
+                            for (d, p) in xyz_row.iter_mut().zip(row.chunks_exact(nch)) {
+                                *d = match (channels, to_xyz) {
+                                    (Channels::Y, _) => [p[0]; 3],
+                                    (_, None) => [p[0], p[1], p[2]],
+                                    (_, Some(m)) => m
+                                        .apply([p[0] as f64, p[1] as f64, p[2] as f64])
+                                        .map(|v| v as f32),
+                                };
+                            }
+                            if enc == TiffEncoding::LogLuv32 {
+                                for (c, &p) in codes.iter_mut().zip(xyz_row.iter()) {
+                                    *c = logluv::logluv32_from_xyz(p);
+                                }
+                                logluv::rle_encode_row(codes, 4, &mut out);
+                            } else {
+                                for &p in xyz_row.iter() {
+                                    let c = logluv::logluv24_from_xyz(p);
+                                    out.extend_from_slice(&[
+                                        (c >> 16) as u8,
+                                        (c >> 8) as u8,
+                                        c as u8,
+                                    ]);
+                                }
+                            }
+                        }
+                    }
+                    Src::Grey(ys) => {
+                        for y in y0..y1 {
+                            for (c, &v) in codes.iter_mut().zip(&ys[y * w..(y + 1) * w]) {
+                                *c = logluv::logl16_from_y(v as f64) as u32;
+                            }
+                            logluv::rle_encode_row(codes, 2, &mut out);
+                        }
+                    }
+                    Src::Samples(c) => {
+                        let (v, c) = (img.data(), *c);
+                        out.reserve((y1 - y0) * w * c * sample_bytes);
+                        for &s in &v[y0 * w * c..y1 * w * c] {
+                            match enc {
+                                TiffEncoding::Float32 => {
+                                    out.extend_from_slice(&wr.u32(s.to_bits()))
+                                }
+                                TiffEncoding::Uint16 => {
+                                    out.extend_from_slice(&wr.u16(quantise(s, 65535.0) as u16))
+                                }
+                                _ => out.push(quantise(s, 255.0) as u8),
                             }
                         }
                     }
                 }
-                Src::Grey(ys) => {
-                    for y in y0..y1 {
-                        let codes: Vec<u32> = ys[y * w..(y + 1) * w]
-                            .iter()
-                            .map(|&v| logluv::logl16_from_y(v as f64) as u32)
-                            .collect();
-                        logluv::rle_encode_row(&codes, 2, &mut out);
-                    }
-                }
-                Src::Samples(v, c) => {
-                    out.reserve((y1 - y0) * w * c * sample_bytes);
-                    for &s in &v[y0 * w * c..y1 * w * c] {
-                        match enc {
-                            TiffEncoding::Float32 => out.extend_from_slice(&wr.u32(s.to_bits())),
-                            TiffEncoding::Uint16 => {
-                                out.extend_from_slice(&wr.u16(quantise(s, 65535.0) as u16))
-                            }
-                            _ => out.push(quantise(s, 255.0) as u8),
-                        }
-                    }
-                }
-            }
-            out
-        })
+                out
+            },
+        )
         .collect();
 
     // Tags.
@@ -1522,7 +1540,7 @@ pub fn encode(img: &Image, opts: &TiffWriteOptions) -> Result<Vec<u8>> {
     tags.push(wr.longs(TAG_STRIP_BYTE_COUNTS, &counts));
     tags.sort_by_key(|t| t.tag);
 
-    let mut out = Vec::with_capacity(ifd_offset as usize + 1024 + tags.len() * 16);
+    let mut out = crate::image::file_buffer(ifd_offset as usize + 1024 + tags.len() * 16);
     out.extend_from_slice(if wr.big { b"MM\0*" } else { b"II*\0" });
     out.extend_from_slice(&wr.u32(ifd_offset as u32));
     for s in &strips {
