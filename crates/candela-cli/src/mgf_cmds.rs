@@ -214,7 +214,10 @@ fn stats(a: StatsArgs) -> Result<()> {
 fn filter(a: FilterArgs) -> Result<()> {
     let keep = parse_keep(&a.keep).map_err(anyhow::Error::msg)?;
     let stdout = std::io::stdout();
-    let w = Writer::new(std::io::BufWriter::new(stdout.lock()), keep);
+    let w = Writer::new(
+        std::io::BufWriter::with_capacity(1 << 20, stdout.lock()),
+        keep,
+    );
     let mut p = Parser::new(w);
     setup(&mut p, &a.flags)?;
     if a.files.is_empty() {

@@ -109,18 +109,69 @@ pub struct XfLevel {
     pub(crate) restart: Option<(usize, super::lexer::Pos)>,
 }
 
-/// A named context table with one unnamed current value.
+/// The Fx hash (as in rustc): a multiply-rotate per word, much cheaper than SipHash for
+/// the short context names of MGF files.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FxHasher {
+    hash: u64,
+}
+
+const FX_SEED: u64 = 0x51_7c_c1_b7_27_22_0a_95;
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, word: u64) {
+        self.hash = (self.hash.rotate_left(5) ^ word).wrapping_mul(FX_SEED);
+    }
+}
+
+impl std::hash::Hasher for FxHasher {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            self.add(u64::from_le_bytes(c.try_into().expect("8 bytes")));
+        }
+        let rest = chunks.remainder();
+        if !rest.is_empty() {
+            let mut w = [0u8; 8];
+            w[..rest.len()].copy_from_slice(rest);
+            self.add(u64::from_le_bytes(w));
+        }
+    }
+    #[inline]
+    fn write_u8(&mut self, i: u8) {
+        self.add(u64::from(i));
+    }
+    #[inline]
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.hash
+    }
+}
+
+/// Builds [`FxHasher`]s for the context tables.
+pub type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
+
+/// A named context table with one unnamed current value. Named values live in slots that
+/// a redefinition reuses; the current one is kept as a slot index, so that changing it
+/// (`p`, `n`, `rd` ...) needs no name lookup.
 #[derive(Debug, Clone)]
 pub struct Table<T> {
-    named: HashMap<String, T>,
-    current: Option<String>,
+    index: HashMap<String, usize, FxBuild>,
+    slots: Vec<(String, T)>,
+    current: Option<usize>,
     unnamed: T,
 }
 
 impl<T: Clone + Default> Default for Table<T> {
     fn default() -> Self {
         Table {
-            named: HashMap::new(),
+            index: HashMap::default(),
+            slots: Vec::new(),
             current: None,
             unnamed: T::default(),
         }
@@ -129,34 +180,37 @@ impl<T: Clone + Default> Default for Table<T> {
 
 impl<T: Clone + Default> Table<T> {
     /// The current value.
+    #[inline]
     pub fn get(&self) -> &T {
-        match &self.current {
-            Some(n) => self.named.get(n).unwrap_or(&self.unnamed),
+        match self.current {
+            Some(i) => &self.slots[i].1,
             None => &self.unnamed,
         }
     }
     /// The current value, to change it.
+    #[inline]
     pub fn get_mut(&mut self) -> &mut T {
-        match &self.current {
-            Some(n) => self.named.get_mut(n).expect("current name is defined"),
+        match self.current {
+            Some(i) => &mut self.slots[i].1,
             None => &mut self.unnamed,
         }
     }
     /// Name of the current context (None for the unnamed one).
     pub fn current_name(&self) -> Option<&str> {
-        self.current.as_deref()
+        self.current.map(|i| self.slots[i].0.as_str())
     }
     /// A named value.
+    #[inline]
     pub fn lookup(&self, name: &str) -> Option<&T> {
-        self.named.get(name)
+        self.index.get(name).map(|&i| &self.slots[i].1)
     }
     /// Number of named contexts.
     pub fn len(&self) -> usize {
-        self.named.len()
+        self.slots.len()
     }
     /// No named contexts?
     pub fn is_empty(&self) -> bool {
-        self.named.is_empty()
+        self.slots.is_empty()
     }
 
     /// The context entity itself: `e`, `e name`, `e name =`, `e name = template`.
@@ -178,39 +232,33 @@ impl<T: Clone + Default> Table<T> {
             return Err(ErrorKind::IllegalValue);
         }
         if args.len() == 2 {
-            if !self.named.contains_key(args[1]) {
-                return Err(ErrorKind::Undefined);
-            }
-            self.set_current(args[1]);
+            let i = *self.index.get(args[1]).ok_or(ErrorKind::Undefined)?;
+            self.current = Some(i);
             return Ok(());
         }
         if args[2] != "=" {
             return Err(ErrorKind::ArgType);
         }
         let template = if args.len() == 4 {
-            match self.named.get(args[3]) {
+            match self.lookup(args[3]) {
                 Some(t) => t.clone(),
                 None => return Err(ErrorKind::Undefined),
             }
         } else {
             T::default()
         };
-        match self.named.get_mut(args[1]) {
-            Some(slot) => reset(slot, &template),
+        let i = match self.index.get(args[1]) {
+            Some(&i) => i,
             None => {
-                let mut slot = T::default();
-                reset(&mut slot, &template);
-                self.named.insert(args[1].to_string(), slot);
+                let i = self.slots.len();
+                self.slots.push((args[1].to_string(), T::default()));
+                self.index.insert(args[1].to_string(), i);
+                i
             }
-        }
-        self.set_current(args[1]);
+        };
+        reset(&mut self.slots[i].1, &template);
+        self.current = Some(i);
         Ok(())
-    }
-
-    fn set_current(&mut self, name: &str) {
-        if self.current.as_deref() != Some(name) {
-            self.current = Some(name.to_string());
-        }
     }
 }
 

@@ -3,7 +3,7 @@
 //! parser re-reads the body of an `xf -a` array, as `mg_fgetpos`/`mg_fgoto` do).
 
 use super::error::{ErrorKind, MgfError, Result};
-use std::io::{BufRead, Read, Seek, SeekFrom};
+use std::io::{BufRead, Seek, SeekFrom};
 
 /// Longest logical line, continuations included (`MG_MAXLINE`).
 pub const MAX_LINE: usize = 4096;
@@ -64,30 +64,13 @@ impl LineReader {
         let mut total = 0usize;
         let mut any = false;
         loop {
-            self.phys.clear();
-            let limit = (MAX_LINE + 2 - total.min(MAX_LINE)) as u64;
-            let n = (&mut self.src)
-                .take(limit)
-                .read_until(b'\n', &mut self.phys)
-                .map_err(|e| MgfError::with_text(ErrorKind::Io, e.to_string()))?;
+            let ended = self.physical(total, first)?;
+            let n = self.phys.len();
             if n == 0 {
                 return Ok(if any { Some(first) } else { None });
             }
             any = true;
-            self.pos.offset += n as u64;
-            let ended = self.phys.last() == Some(&b'\n');
-            if ended {
-                self.pos.lineno += 1;
-            }
             total += n;
-            if total > MAX_LINE || (!ended && n as u64 == limit) {
-                let shown: String =
-                    String::from_utf8_lossy(&self.phys[..self.phys.len().min(60)]).into_owned();
-                return Err(MgfError {
-                    line: first,
-                    ..MgfError::with_text(ErrorKind::LineTooLong, format!("{shown}..."))
-                });
-            }
             let mut body: &[u8] = &self.phys;
             if ended {
                 body = &body[..body.len() - 1];
@@ -95,16 +78,82 @@ impl LineReader {
                     body = &body[..body.len() - 1];
                 }
             }
-            if ended && body.last() == Some(&b'\\') {
-                out.push_str(&String::from_utf8_lossy(&body[..body.len() - 1]));
-                out.push(' ');
-                continue;
+            let continued = ended && body.last() == Some(&b'\\');
+            if continued {
+                body = &body[..body.len() - 1];
             }
-            out.push_str(&String::from_utf8_lossy(body));
-            return Ok(Some(first));
+            match std::str::from_utf8(body) {
+                Ok(s) => out.push_str(s),
+                Err(_) => out.push_str(&String::from_utf8_lossy(body)),
+            }
+            if !continued {
+                return Ok(Some(first));
+            }
+            out.push(' ');
+        }
+    }
+
+    /// Reads one physical line, its newline included, into `phys` (empty at the end of the
+    /// input); `total` bytes of the logical line were read before it. Returns whether it
+    /// ended with a newline. Fails with `LineTooLong` as soon as the logical line passes
+    /// [`MAX_LINE`] bytes, so that memory stays bounded.
+    fn physical(&mut self, total: usize, first: usize) -> Result<bool> {
+        self.phys.clear();
+        loop {
+            let avail = self
+                .src
+                .fill_buf()
+                .map_err(|e| MgfError::with_text(ErrorKind::Io, e.to_string()))?;
+            if avail.is_empty() {
+                return Ok(false);
+            }
+            let (take, ended) = match memchr::memchr(b'\n', avail) {
+                Some(i) => (i + 1, true),
+                None => (avail.len(), false),
+            };
+            self.phys.extend_from_slice(&avail[..take]);
+            self.src.consume(take);
+            self.pos.offset += take as u64;
+            if ended {
+                self.pos.lineno += 1;
+            }
+            if total + self.phys.len() > MAX_LINE {
+                let shown: String =
+                    String::from_utf8_lossy(&self.phys[..self.phys.len().min(60)]).into_owned();
+                return Err(MgfError {
+                    line: first,
+                    ..MgfError::with_text(ErrorKind::LineTooLong, format!("{shown}..."))
+                });
+            }
+            if ended {
+                return Ok(true);
+            }
         }
     }
 }
+
+/// Splits a line into its words at ASCII white space, into `toks` (cleared first).
+pub fn split_words<'a>(line: &'a str, toks: &mut Tokens<'a>) {
+    toks.clear();
+    let b = line.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i == b.len() {
+            break;
+        }
+        let s = i;
+        while i < b.len() && !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        toks.push(&line[s..i]);
+    }
+}
+
+/// The words of one entity line, kept on the stack for the usual short lines.
+pub type Tokens<'a> = smallvec::SmallVec<[&'a str; 24]>;
 
 /// Is `s` an integer (`isint`)?
 pub fn is_int(s: &str) -> bool {
@@ -114,10 +163,54 @@ pub fn is_int(s: &str) -> bool {
 
 /// Is `s` a floating-point number (`isflt`)? Finite values only.
 pub fn is_flt(s: &str) -> bool {
-    let ok_chars = s
-        .bytes()
-        .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'));
-    ok_chars && s.parse::<f64>().map(|v| v.is_finite()).unwrap_or(false)
+    parse_flt(s).is_some()
+}
+
+/// Powers of ten that are exact in an `f64`.
+const POW10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// The value of a floating-point argument (`isflt` then `atof`), None when `s` is not one.
+/// Plain decimals of at most 15 digits take a fast exact path (an exact integer over an
+/// exact power of ten, one correctly rounded division, the same value `str::parse` gives);
+/// anything else goes through `str::parse`.
+pub fn parse_flt(s: &str) -> Option<f64> {
+    let b = s.as_bytes();
+    let (neg, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        Some(b'+') => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let mut m: u64 = 0;
+    let mut nd = 0usize;
+    let mut frac: Option<usize> = None;
+    let mut plain = digits.len() <= 16;
+    if plain {
+        for (k, &c) in digits.iter().enumerate() {
+            if c.is_ascii_digit() {
+                m = m * 10 + u64::from(c - b'0');
+                nd += 1;
+            } else if c == b'.' && frac.is_none() {
+                frac = Some(k);
+            } else {
+                plain = false;
+                break;
+            }
+        }
+    }
+    if plain && nd > 0 && nd <= 15 {
+        let k = frac.map(|f| digits.len() - 1 - f).unwrap_or(0);
+        let v = m as f64 / POW10[k];
+        return Some(if neg { -v } else { v });
+    }
+    let ok_chars = b
+        .iter()
+        .all(|c| c.is_ascii_digit() || matches!(c, b'+' | b'-' | b'.' | b'e' | b'E'));
+    if !ok_chars {
+        return None;
+    }
+    s.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
 /// Is `s` a name (`isname`): a letter then printing non-white characters?
@@ -132,11 +225,7 @@ pub fn is_name(s: &str) -> bool {
 
 /// Parses a float argument or fails with `ArgType`.
 pub fn flt(s: &str) -> std::result::Result<f64, ErrorKind> {
-    if is_flt(s) {
-        Ok(s.parse().unwrap_or(0.0))
-    } else {
-        Err(ErrorKind::ArgType)
-    }
+    parse_flt(s).ok_or(ErrorKind::ArgType)
 }
 
 /// Parses an integer argument or fails with `ArgType`.
@@ -287,6 +376,72 @@ mod tests {
         assert_eq!(fmt_g12(1e12), "1e+12");
         assert_eq!(fmt_g12(0.951056516295), "0.951056516295");
         assert_eq!(fmt_g12(-1.5e100), "-1.5e+100");
+    }
+
+    #[test]
+    fn fast_floats_match_std() {
+        let mut cases: Vec<String> = [
+            "0",
+            "-0",
+            "+1",
+            "1.",
+            ".5",
+            "-.5",
+            "0.1",
+            "123456789012345",
+            "1234567890123456",
+            "0.000000000000001",
+            "-99.9995",
+            "3.14159265358979",
+            "1e3",
+            "1.5E-3",
+            ".",
+            "-",
+            "+",
+            "",
+            "1.2.3",
+            "1-2",
+            "inf",
+            "nan",
+            "0x10",
+            "1e400",
+            "12a",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let mut x: u64 = 12345;
+        for _ in 0..20000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let digits = format!("{}", x >> (x % 40));
+            let cut = (x as usize / 7) % (digits.len() + 1);
+            let sign = ["", "-", "+"][(x as usize / 3) % 3];
+            cases.push(format!("{sign}{}.{}", &digits[..cut], &digits[cut..]));
+            cases.push(format!("{sign}{digits}"));
+        }
+        for s in &cases {
+            let ok = s
+                .bytes()
+                .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'));
+            let want = if ok {
+                s.parse::<f64>().ok().filter(|v| v.is_finite())
+            } else {
+                None
+            };
+            let got = parse_flt(s);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{s}");
+        }
+    }
+
+    #[test]
+    fn words() {
+        let mut t = Tokens::new();
+        split_words("  f a\tb  c\r ", &mut t);
+        assert_eq!(t.as_slice(), ["f", "a", "b", "c"]);
+        split_words(" \t", &mut t);
+        assert!(t.is_empty());
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use super::context::{State, XfLevel};
 use super::entity::{Entity, COUNT};
 use super::error::{ErrorKind, MgfError, Result};
-use super::lexer::{fmt_g12, LineReader, Pos, Source};
+use super::lexer::{fmt_g12, split_words, LineReader, Pos, Source, Tokens};
 use super::reduce;
 use super::xf::XfSpec;
 use std::collections::hash_map::DefaultHasher;
@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 
 /// Default subdivisions per quarter circle (`mg_nqcdivs`).
 pub const DEFAULT_NQCDIVS: usize = 5;
+/// Read buffer per open file: big reads, bounded memory.
+const READ_BUFFER: usize = 256 * 1024;
 /// Deepest include nesting.
 pub const MAX_INCLUDE_DEPTH: usize = 64;
 
@@ -146,7 +148,12 @@ impl<H: Handler> Parser<H> {
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from("."));
-        self.push_source(&shown, dir, canon, Box::new(BufReader::new(file)));
+        self.push_source(
+            &shown,
+            dir,
+            canon,
+            Box::new(BufReader::with_capacity(READ_BUFFER, file)),
+        );
         Ok(())
     }
 
@@ -171,7 +178,8 @@ impl<H: Handler> Parser<H> {
                 }
                 Err(e) => return Err(self.place(e, 0, "")),
             };
-            let toks: Vec<&str> = line.split_ascii_whitespace().collect();
+            let mut toks = Tokens::new();
+            split_words(&line, &mut toks);
             if toks.is_empty() {
                 continue;
             }
@@ -240,7 +248,7 @@ impl<H: Handler> Parser<H> {
                         self.version = Some(v);
                     }
                 }
-                self.dispatch(toks)
+                self.dispatch_entity(e, toks)
             }
             None => {
                 if self.strict {
@@ -269,6 +277,11 @@ impl<H: Handler> Parser<H> {
         } else {
             Entity::from_name(args[0]).ok_or(ErrorKind::UnknownEntity)?
         };
+        self.dispatch_entity(e, args)
+    }
+
+    /// [`Parser::dispatch`] for an entity already looked up (`args[0]` is its keyword).
+    fn dispatch_entity(&mut self, e: Entity, args: &[&str]) -> Result<()> {
         let supported = self.handler.supports(e);
         match e {
             Entity::Comment => {}

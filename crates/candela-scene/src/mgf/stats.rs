@@ -66,7 +66,7 @@ impl Handler for Stats {
 
     fn entity(&mut self, st: &State, _e: Entity, args: &[&str]) -> Result<(), MgfError> {
         let x = st.transform();
-        let mut pts = Vec::with_capacity(args.len() - 1);
+        let mut pts: smallvec::SmallVec<[[f64; 3]; 8]> = smallvec::SmallVec::new();
         for name in &args[1..] {
             let v = st.vertex(name).ok_or(super::error::ErrorKind::Undefined)?;
             pts.push(x.point(v.p));
@@ -86,11 +86,10 @@ impl Handler for Stats {
         self.faces += 1;
         self.face_vertices += pts.len() as u64;
         let name = st.materials.current_name().unwrap_or("(unnamed)");
-        if !self.materials.contains_key(name) {
-            self.materials
-                .insert(name.to_string(), MaterialStats::default());
-        }
-        let ms = self.materials.get_mut(name).expect("inserted above");
+        let ms = match self.materials.get_mut(name) {
+            Some(ms) => ms,
+            None => self.materials.entry(name.to_string()).or_default(),
+        };
         ms.faces += 1;
         ms.area += area;
         ms.ed = m.ed;

@@ -100,7 +100,14 @@ impl<W: Write> Writer<W> {
     }
 
     fn line(&mut self, args: &[&str]) -> Result<(), MgfError> {
-        writeln!(self.out, "{}", args.join(" ")).map_err(io_err)
+        let mut r = Ok(());
+        for (i, a) in args.iter().enumerate() {
+            if i > 0 {
+                r = r.and(self.out.write_all(b" "));
+            }
+            r = r.and(self.out.write_all(a.as_bytes()));
+        }
+        r.and(self.out.write_all(b"\n")).map_err(io_err)
     }
 
     fn geometry(&mut self, st: &State, e: Entity, args: &[&str]) -> Result<(), MgfError> {
