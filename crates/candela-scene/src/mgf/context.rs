@@ -278,6 +278,7 @@ pub struct State {
     /// Directory of the file being read (what `i` and `ies` paths are relative to).
     pub file_dir: std::path::PathBuf,
     clock: u64,
+    pub(crate) face: Vec<Vertex>,
 }
 
 impl State {
@@ -292,6 +293,12 @@ impl State {
     /// A vertex by name (`c_getvert`).
     pub fn vertex(&self, name: &str) -> Option<&Vertex> {
         self.vertices.lookup(name)
+    }
+    /// The vertices of the `f` entity being handled (from the input or from a reduction),
+    /// in argument order, looked up once by the parser; handlers of faces can use them
+    /// instead of looking each name up again. Empty before the first face.
+    pub fn face_vertices(&self) -> &[Vertex] {
+        &self.face
     }
     /// The transform in effect.
     pub fn transform(&self) -> Xform {

@@ -8,9 +8,9 @@ use std::io::{BufRead, Seek, SeekFrom};
 /// Longest logical line, continuations included (`MG_MAXLINE`).
 pub const MAX_LINE: usize = 4096;
 
-/// Anything the parser can read from.
-pub trait Source: BufRead + Seek {}
-impl<T: BufRead + Seek> Source for T {}
+/// Anything the parser can read from (sent to the read-ahead thread, hence `Send`).
+pub trait Source: BufRead + Seek + Send {}
+impl<T: BufRead + Seek + Send> Source for T {}
 
 /// A position to come back to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,6 +41,11 @@ impl LineReader {
         }
     }
 
+    /// The source back, for reading on from [`LineReader::pos`].
+    pub fn into_source(self) -> Box<dyn Source> {
+        self.src
+    }
+
     /// Where the next line starts.
     pub fn pos(&self) -> Pos {
         self.pos
@@ -60,10 +65,37 @@ impl LineReader {
     /// end. A line longer than [`MAX_LINE`] is an `LineTooLong` error.
     pub fn next_line(&mut self, out: &mut String) -> Result<Option<usize>> {
         out.clear();
+        self.append_line(out)
+    }
+
+    /// [`LineReader::next_line`] appending to `out` instead of replacing it.
+    pub fn append_line(&mut self, out: &mut String) -> Result<Option<usize>> {
         let first = self.pos.lineno + 1;
         let mut total = 0usize;
         let mut any = false;
         loop {
+            // usually the whole physical line is in the read buffer: take it from there
+            let avail = self
+                .src
+                .fill_buf()
+                .map_err(|e| MgfError::with_text(ErrorKind::Io, e.to_string()))?;
+            if let Some(i) = memchr::memchr(b'\n', avail) {
+                let n = i + 1;
+                if total + n <= MAX_LINE {
+                    let continued = append_body(&avail[..n], true, out);
+                    self.src.consume(n);
+                    self.pos.offset += n as u64;
+                    self.pos.lineno += 1;
+                    total += n;
+                    any = true;
+                    if !continued {
+                        return Ok(Some(first));
+                    }
+                    out.push(' ');
+                    continue;
+                }
+            }
+            // else gather it across buffer refills
             let ended = self.physical(total, first)?;
             let n = self.phys.len();
             if n == 0 {
@@ -71,22 +103,7 @@ impl LineReader {
             }
             any = true;
             total += n;
-            let mut body: &[u8] = &self.phys;
-            if ended {
-                body = &body[..body.len() - 1];
-                if body.last() == Some(&b'\r') {
-                    body = &body[..body.len() - 1];
-                }
-            }
-            let continued = ended && body.last() == Some(&b'\\');
-            if continued {
-                body = &body[..body.len() - 1];
-            }
-            match std::str::from_utf8(body) {
-                Ok(s) => out.push_str(s),
-                Err(_) => out.push_str(&String::from_utf8_lossy(body)),
-            }
-            if !continued {
+            if !append_body(&self.phys, ended, out) {
                 return Ok(Some(first));
             }
             out.push(' ');
@@ -132,6 +149,27 @@ impl LineReader {
     }
 }
 
+/// Appends a physical line to `out`, less its newline (and a carriage return before it) and
+/// a continuation backslash; returns whether the line was continued.
+fn append_body(phys: &[u8], ended: bool, out: &mut String) -> bool {
+    let mut body = phys;
+    if ended {
+        body = &body[..body.len() - 1];
+        if body.last() == Some(&b'\r') {
+            body = &body[..body.len() - 1];
+        }
+    }
+    let continued = ended && body.last() == Some(&b'\\');
+    if continued {
+        body = &body[..body.len() - 1];
+    }
+    match std::str::from_utf8(body) {
+        Ok(s) => out.push_str(s),
+        Err(_) => out.push_str(&String::from_utf8_lossy(body)),
+    }
+    continued
+}
+
 /// Splits a line into its words at ASCII white space, into `toks` (cleared first).
 pub fn split_words<'a>(line: &'a str, toks: &mut Tokens<'a>) {
     toks.clear();
@@ -149,6 +187,26 @@ pub fn split_words<'a>(line: &'a str, toks: &mut Tokens<'a>) {
             i += 1;
         }
         toks.push(&line[s..i]);
+    }
+}
+
+/// The byte ranges of the words of `text[from..]` (split as [`split_words`] does),
+/// appended to `out`.
+pub fn word_spans(text: &str, from: usize, out: &mut Vec<(usize, usize)>) {
+    let b = text.as_bytes();
+    let mut i = from;
+    while i < b.len() {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i == b.len() {
+            break;
+        }
+        let s = i;
+        while i < b.len() && !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        out.push((s, i));
     }
 }
 

@@ -17,6 +17,7 @@ pub mod located;
 pub mod obj;
 pub mod parser;
 pub mod rad_color;
+pub mod readahead;
 pub mod reduce;
 pub mod stats;
 pub mod to_rad;

@@ -5,7 +5,8 @@
 use super::context::{State, XfLevel};
 use super::entity::{Entity, COUNT};
 use super::error::{ErrorKind, MgfError, Result};
-use super::lexer::{fmt_g12, split_words, LineReader, Pos, Source, Tokens};
+use super::lexer::{fmt_g12, Pos, Source};
+use super::readahead::ReadAhead;
 use super::reduce;
 use super::xf::XfSpec;
 use std::collections::hash_map::DefaultHasher;
@@ -37,7 +38,7 @@ struct FileCtx {
     name: String,
     dir: PathBuf,
     canon: Option<PathBuf>,
-    reader: LineReader,
+    reader: ReadAhead,
 }
 
 /// The parser.
@@ -58,6 +59,8 @@ pub struct Parser<H: Handler> {
     pub version: Option<String>,
     files: Vec<FileCtx>,
     pub(crate) warp_cone_ends: bool,
+    /// The numbers of the `p` or `n` line being handled, parsed ahead by the reader.
+    numbers: Option<[f64; 3]>,
 }
 
 impl<H: Handler> Parser<H> {
@@ -73,6 +76,7 @@ impl<H: Handler> Parser<H> {
             version: None,
             files: Vec::new(),
             warp_cone_ends: false,
+            numbers: None,
         }
     }
 
@@ -115,7 +119,7 @@ impl<H: Handler> Parser<H> {
             name: name.to_string(),
             dir,
             canon,
-            reader: LineReader::new(src),
+            reader: ReadAhead::new(src),
         });
     }
 
@@ -161,11 +165,10 @@ impl<H: Handler> Parser<H> {
     /// `obase` objects were open before them (an `i` array adds an instance object).
     fn run_file(&mut self, extra_xf: usize, obase: usize) -> Result<()> {
         let base = self.state.xf.len() - extra_xf.min(self.state.xf.len());
-        let mut line = String::new();
+        let top = self.files.len() - 1;
         loop {
-            let top = self.files.len() - 1;
-            let lineno = match self.files[top].reader.next_line(&mut line) {
-                Ok(Some(n)) => n,
+            let batch = match self.files[top].reader.next_batch() {
+                Ok(Some(b)) => b,
                 Ok(None) => {
                     // end of file: close the levels pushed by `i` (arrays re-read the file)
                     if self.state.xf.len() == base + extra_xf && extra_xf > 0 {
@@ -178,14 +181,30 @@ impl<H: Handler> Parser<H> {
                 }
                 Err(e) => return Err(self.place(e, 0, "")),
             };
-            let mut toks = Tokens::new();
-            split_words(&line, &mut toks);
-            if toks.is_empty() {
-                continue;
+            let seeks = self.files[top].reader.seeks();
+            let mut result = Ok(());
+            let all: Vec<&str> = batch.words().collect();
+            for k in 0..batch.len() {
+                self.files[top].reader.set_pos(&batch, k);
+                let (lineno, line, words) = batch.line(k);
+                let toks = &all[words];
+                if toks.is_empty() {
+                    continue;
+                }
+                self.numbers = batch.numbers(k);
+                let r = self.line(toks, line);
+                self.numbers = None;
+                if let Err(e) = r {
+                    result = Err(self.place(e, lineno, line));
+                    break;
+                }
+                if self.files[top].reader.seeks() != seeks {
+                    // an array restarted its body: the rest of the batch comes again
+                    break;
+                }
             }
-            if let Err(e) = self.line(&toks, &line) {
-                return Err(self.place(e, lineno, &line));
-            }
+            self.files[top].reader.recycle(batch);
+            result?;
         }
         if self.state.xf.len() != base || self.state.objects.len() < obase {
             let n = self
@@ -301,7 +320,10 @@ impl<H: Handler> Parser<H> {
             | Entity::Rs
             | Entity::Ts => self.state.material_value(args)?,
             Entity::Vertex => self.state.vertex_entity(args)?,
-            Entity::Point | Entity::Normal => self.state.vertex_value(args)?,
+            Entity::Point | Entity::Normal => match self.numbers.take() {
+                Some(x) => self.state.set_vertex_value(e == Entity::Point, x),
+                None => self.state.vertex_value(args)?,
+            },
             Entity::Object => self.state.object_entity(args)?,
             Entity::Xf => return self.xf(args, supported),
             Entity::Include => {
@@ -317,10 +339,11 @@ impl<H: Handler> Parser<H> {
                 if args.len() < 4 {
                     return Err(ErrorKind::ArgCount.into());
                 }
+                let st = &mut self.state;
+                st.face.clear();
                 for v in &args[1..] {
-                    if self.state.vertex(v).is_none() {
-                        return Err(ErrorKind::Undefined.into());
-                    }
+                    let v = st.vertices.lookup(v).ok_or(ErrorKind::Undefined)?;
+                    st.face.push(*v);
                 }
             }
             Entity::FaceHoles => {

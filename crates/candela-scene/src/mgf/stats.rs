@@ -64,13 +64,11 @@ impl Handler for Stats {
         e == Entity::Face
     }
 
-    fn entity(&mut self, st: &State, _e: Entity, args: &[&str]) -> Result<(), MgfError> {
+    fn entity(&mut self, st: &State, _e: Entity, _args: &[&str]) -> Result<(), MgfError> {
         let x = st.transform();
         let mut pts: smallvec::SmallVec<[[f64; 3]; 8]> = smallvec::SmallVec::new();
-        for name in &args[1..] {
-            let v = st.vertex(name).ok_or(super::error::ErrorKind::Undefined)?;
-            pts.push(x.point(v.p));
-        }
+        // the parser has looked the face's vertices up already
+        pts.extend(st.face_vertices().iter().map(|v| x.point(v.p)));
         let m = st.material();
         if self.check_materials {
             m.check()?;
