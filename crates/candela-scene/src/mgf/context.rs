@@ -5,7 +5,6 @@ use super::error::ErrorKind;
 use super::lexer::{flt, int, is_name};
 use super::xf::{XfSpec, Xform};
 use candela_color::MgfColor;
-use std::collections::HashMap;
 
 type R = Result<(), ErrorKind>;
 
@@ -109,60 +108,40 @@ pub struct XfLevel {
     pub(crate) restart: Option<(usize, super::lexer::Pos)>,
 }
 
-/// The Fx hash (as in rustc): a multiply-rotate per word, much cheaper than SipHash for
-/// the short context names of MGF files.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct FxHasher {
+/// The Fx hash (as in rustc) of a name: a multiply-rotate per 8 bytes, much cheaper than
+/// SipHash for the short context names of MGF files.
+fn fx_hash(name: &str) -> u64 {
+    const K: u64 = 0x51_7c_c1_b7_27_22_0a_95;
+    let mut h: u64 = 0;
+    let mut chunks = name.as_bytes().chunks_exact(8);
+    for c in &mut chunks {
+        let w = u64::from_le_bytes(c.try_into().expect("8 bytes"));
+        h = (h.rotate_left(5) ^ w).wrapping_mul(K);
+    }
+    let mut w = 0u64;
+    for (k, &b) in chunks.remainder().iter().enumerate() {
+        w |= u64::from(b) << (8 * k);
+    }
+    (h.rotate_left(5) ^ w ^ name.len() as u64).wrapping_mul(K)
+}
+
+/// One named context.
+#[derive(Debug, Clone)]
+struct Slot<T> {
+    name: String,
     hash: u64,
+    value: T,
 }
-
-const FX_SEED: u64 = 0x51_7c_c1_b7_27_22_0a_95;
-
-impl FxHasher {
-    #[inline]
-    fn add(&mut self, word: u64) {
-        self.hash = (self.hash.rotate_left(5) ^ word).wrapping_mul(FX_SEED);
-    }
-}
-
-impl std::hash::Hasher for FxHasher {
-    #[inline]
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for c in &mut chunks {
-            self.add(u64::from_le_bytes(c.try_into().expect("8 bytes")));
-        }
-        let rest = chunks.remainder();
-        if !rest.is_empty() {
-            let mut w = [0u8; 8];
-            w[..rest.len()].copy_from_slice(rest);
-            self.add(u64::from_le_bytes(w));
-        }
-    }
-    #[inline]
-    fn write_u8(&mut self, i: u8) {
-        self.add(u64::from(i));
-    }
-    #[inline]
-    fn write_usize(&mut self, i: usize) {
-        self.add(i as u64);
-    }
-    #[inline]
-    fn finish(&self) -> u64 {
-        self.hash
-    }
-}
-
-/// Builds [`FxHasher`]s for the context tables.
-pub type FxBuild = std::hash::BuildHasherDefault<FxHasher>;
 
 /// A named context table with one unnamed current value. Named values live in slots that
-/// a redefinition reuses; the current one is kept as a slot index, so that changing it
-/// (`p`, `n`, `rd` ...) needs no name lookup.
+/// a redefinition reuses, found through an open-addressing index on their names' hashes;
+/// the current one is kept as a slot number, so that changing it (`p`, `n`, `rd` ...)
+/// needs no name lookup.
 #[derive(Debug, Clone)]
 pub struct Table<T> {
-    index: HashMap<String, usize, FxBuild>,
-    slots: Vec<(String, T)>,
+    /// Slot number plus one per cell (0: empty); a power of two cells, at most half full.
+    cells: Vec<u32>,
+    slots: Vec<Slot<T>>,
     current: Option<usize>,
     unnamed: T,
 }
@@ -170,7 +149,7 @@ pub struct Table<T> {
 impl<T: Clone + Default> Default for Table<T> {
     fn default() -> Self {
         Table {
-            index: HashMap::default(),
+            cells: Vec::new(),
             slots: Vec::new(),
             current: None,
             unnamed: T::default(),
@@ -183,7 +162,7 @@ impl<T: Clone + Default> Table<T> {
     #[inline]
     pub fn get(&self) -> &T {
         match self.current {
-            Some(i) => &self.slots[i].1,
+            Some(i) => &self.slots[i].value,
             None => &self.unnamed,
         }
     }
@@ -191,18 +170,75 @@ impl<T: Clone + Default> Table<T> {
     #[inline]
     pub fn get_mut(&mut self) -> &mut T {
         match self.current {
-            Some(i) => &mut self.slots[i].1,
+            Some(i) => &mut self.slots[i].value,
             None => &mut self.unnamed,
         }
     }
     /// Name of the current context (None for the unnamed one).
     pub fn current_name(&self) -> Option<&str> {
-        self.current.map(|i| self.slots[i].0.as_str())
+        self.current.map(|i| self.slots[i].name.as_str())
     }
     /// A named value.
     #[inline]
     pub fn lookup(&self, name: &str) -> Option<&T> {
-        self.index.get(name).map(|&i| &self.slots[i].1)
+        self.find(name, fx_hash(name)).map(|i| &self.slots[i].value)
+    }
+
+    /// First cell to probe for `hash` (its high bits, Fibonacci hashing).
+    #[inline]
+    fn home(&self, hash: u64) -> usize {
+        let bits = self.cells.len().trailing_zeros();
+        (hash.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - bits)) as usize
+    }
+
+    /// The slot named `name` (whose hash is `hash`).
+    #[inline]
+    fn find(&self, name: &str, hash: u64) -> Option<usize> {
+        if self.cells.is_empty() {
+            return None;
+        }
+        let mask = self.cells.len() - 1;
+        let mut i = self.home(hash);
+        loop {
+            let c = self.cells[i] as usize;
+            if c == 0 {
+                return None;
+            }
+            let s = &self.slots[c - 1];
+            if s.hash == hash && s.name == name {
+                return Some(c - 1);
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    /// Adds a slot (the name is not in the table yet); returns its number.
+    fn insert(&mut self, name: &str, hash: u64) -> usize {
+        if (self.slots.len() + 1) * 2 > self.cells.len() {
+            let n = (self.cells.len() * 2).max(16);
+            self.cells = vec![0; n];
+            for k in 0..self.slots.len() {
+                let h = self.slots[k].hash;
+                self.place(h, k);
+            }
+        }
+        let k = self.slots.len();
+        self.slots.push(Slot {
+            name: name.to_string(),
+            hash,
+            value: T::default(),
+        });
+        self.place(hash, k);
+        k
+    }
+
+    fn place(&mut self, hash: u64, slot: usize) {
+        let mask = self.cells.len() - 1;
+        let mut i = self.home(hash);
+        while self.cells[i] != 0 {
+            i = (i + 1) & mask;
+        }
+        self.cells[i] = slot as u32 + 1;
     }
     /// Number of named contexts.
     pub fn len(&self) -> usize {
@@ -231,8 +267,9 @@ impl<T: Clone + Default> Table<T> {
         if !is_name(args[1]) {
             return Err(ErrorKind::IllegalValue);
         }
+        let hash = fx_hash(args[1]);
         if args.len() == 2 {
-            let i = *self.index.get(args[1]).ok_or(ErrorKind::Undefined)?;
+            let i = self.find(args[1], hash).ok_or(ErrorKind::Undefined)?;
             self.current = Some(i);
             return Ok(());
         }
@@ -247,16 +284,11 @@ impl<T: Clone + Default> Table<T> {
         } else {
             T::default()
         };
-        let i = match self.index.get(args[1]) {
-            Some(&i) => i,
-            None => {
-                let i = self.slots.len();
-                self.slots.push((args[1].to_string(), T::default()));
-                self.index.insert(args[1].to_string(), i);
-                i
-            }
+        let i = match self.find(args[1], hash) {
+            Some(i) => i,
+            None => self.insert(args[1], hash),
         };
-        reset(&mut self.slots[i].1, &template);
+        reset(&mut self.slots[i].value, &template);
         self.current = Some(i);
         Ok(())
     }
@@ -493,6 +525,26 @@ mod tests {
             s.vertex_entity(&["v", "a", "=", "q"]),
             Err(ErrorKind::Undefined)
         );
+    }
+
+    #[test]
+    fn many_names() {
+        let mut s = State::default();
+        for i in 0..5000 {
+            let name = format!("v{i}");
+            s.vertex_entity(&["v", &name, "="]).unwrap();
+            s.vertex_value(&["p", &i.to_string(), "0", "0"]).unwrap();
+        }
+        assert_eq!(s.vertices.len(), 5000);
+        for i in (0..5000).rev() {
+            assert_eq!(s.vertex(&format!("v{i}")).unwrap().p[0], i as f64);
+        }
+        assert!(s.vertex("v5000").is_none() && s.vertex("").is_none());
+        // a redefinition reuses the slot
+        s.vertex_entity(&["v", "v7", "=", "v9"]).unwrap();
+        assert_eq!(s.vertices.len(), 5000);
+        assert_eq!(s.vertex("v7").unwrap().p[0], 9.0);
+        assert_eq!(s.vertices.current_name(), Some("v7"));
     }
 
     #[test]

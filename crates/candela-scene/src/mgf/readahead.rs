@@ -12,9 +12,9 @@ use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::thread::JoinHandle;
 
 /// Text per batch (a batch ends after the line that passes it).
-pub const BATCH_BYTES: usize = 64 * 1024;
+pub const BATCH_BYTES: usize = 16 * 1024;
 /// Lines per batch at most.
-const BATCH_LINES: usize = 4096;
+const BATCH_LINES: usize = 1024;
 /// Batches read ahead of the parser at most.
 const QUEUE: usize = 4;
 
