@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use candela_scene::ies::{dist::Distribution, IesFile, PhotometricType, Tilt};
+use candela_scene::ies::{
+    dist::Distribution, opening::opening_mgf, IesFile, PhotometricType, Tilt,
+};
 use clap::{Args, Subcommand};
 
 /// Subcommands of `candela ies`.
@@ -17,7 +19,8 @@ pub enum IesCommand {
     /// from standard input, one per line, and prints the interpolated candela for each.
     Eval(IesEvalArgs),
     /// Write an MGF `ies` entity that places the luminaire (seed App. B: `ies pathname
-    /// [-m multiplier] [transform]`), with the file's photometry in comments.
+    /// [-m multiplier] [transform]`), with the file's photometry in comments; or, with
+    /// `--geometry`, its luminous opening as emitting MGF faces, as ies2rad does.
     ToMgf(IesToMgfArgs),
 }
 
@@ -29,6 +32,13 @@ pub struct IesToMgfArgs {
     /// Candela multiplier (`-m`).
     #[arg(short = 'm', long)]
     multiplier: Option<f64>,
+    /// Write the luminous opening (the LM-63 shape: rectangle, box, disk, cylinder,
+    /// sphere ..., in metres, nadir down -z, 0° along x) as faces of a one-sided material
+    /// whose diffuse emittance `ed` is the luminaire's flux over their area, so that
+    /// `candela mgf stats` reports that flux. The flux is the integrated distribution
+    /// times `-m` and, with TILT data, the tilt factor at 0°. A point opening is refused.
+    #[arg(long)]
+    geometry: bool,
     /// MGF transform arguments after `--` (e.g. `-- -rz 90 -t 1 2 2.7`).
     #[arg(last = true, allow_hyphen_values = true)]
     xform: Vec<String>,
@@ -67,15 +77,46 @@ fn to_mgf(a: IesToMgfArgs) -> Result<()> {
     if name.chars().any(char::is_whitespace) {
         anyhow::bail!("{name}: MGF cannot name a file with white space in its path");
     }
+    // TILT data scale the output with the lamp's tilt: the factor at 0° (lamp as
+    // measured in its luminaire's usual position) for the flux reported and emitted
+    let tilt = match &f.tilt {
+        Tilt::None => 1.0,
+        Tilt::Include(t) | Tilt::File(_, t) => t.factor(0.0),
+    };
+    let scale = a.multiplier.unwrap_or(1.0) * tilt;
+    let lumens = d.total_lumens() * scale;
     println!("# candela ies to-mgf {name}");
     println!(
         "# {} type {:?}, {:.2} lm computed, max {:.2} cd, opening {}",
         f.version,
         f.photometric_type,
-        d.total_lumens() * a.multiplier.unwrap_or(1.0),
-        d.max_candela() * a.multiplier.unwrap_or(1.0),
+        lumens,
+        d.max_candela() * scale,
         f.shape().name()
     );
+    if tilt != 1.0 {
+        println!("# TILT factor at 0 degrees: {tilt}");
+    }
+    if a.geometry {
+        let stem = a
+            .file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let material: String = std::iter::once("ies_".to_string())
+            .chain(stem.chars().map(|c| {
+                if c.is_ascii_alphanumeric() || c == '_' || c == '.' || c == '-' {
+                    c.to_string()
+                } else {
+                    "_".to_string()
+                }
+            }))
+            .collect();
+        let text = opening_mgf(&f, lumens, &material, &a.xform)
+            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        print!("{text}");
+        return Ok(());
+    }
     let mut line = format!("ies {name}");
     if let Some(m) = a.multiplier {
         line.push_str(&format!(" -m {m}"));

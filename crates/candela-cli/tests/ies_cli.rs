@@ -208,3 +208,50 @@ fn to_mgf_writes_an_ies_entity() {
     );
     assert!(text.contains("1256.64 lm computed"), "{text}");
 }
+
+#[test]
+fn to_mgf_geometry_emits_the_flux_with_tilt() {
+    let d = scratch("mgfgeom");
+    // a 0.2 m disk; the TILT table's factor at 0 degrees is 0.8
+    let text = FILE.replace("TILT=lamp.tlt", "TILT=INCLUDE\n1\n2\n0 90\n0.8 0.4");
+    std::fs::write(d.join("a.ies"), text).unwrap();
+    let out = candela(&[
+        "ies",
+        "to-mgf",
+        "--geometry",
+        "-m",
+        "2",
+        p(&d.join("a.ies")),
+        "--",
+        "-t",
+        "1",
+        "2",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mgf = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        mgf.contains("m ies_a =") && mgf.contains("xf -t 1 2 3"),
+        "{mgf}"
+    );
+    // 628.32 lm from the distribution, times 2, times 0.8
+    assert!(mgf.contains("1005.31 lm computed"), "{mgf}");
+    std::fs::write(d.join("a.mgf"), &mgf).unwrap();
+    let st = candela(&["mgf", "stats", p(&d.join("a.mgf"))]);
+    let st = String::from_utf8_lossy(&st.stdout);
+    assert!(st.contains("total emitted flux: 1005.309"), "{st}");
+    // a point source has no opening to write
+    std::fs::write(
+        d.join("b.ies"),
+        FILE.replace("TILT=lamp.tlt", "TILT=NONE")
+            .replace("-0.2 -0.2 0", "0 0 0"),
+    )
+    .unwrap();
+    let bad = candela(&["ies", "to-mgf", "--geometry", p(&d.join("b.ies"))]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("point"));
+}

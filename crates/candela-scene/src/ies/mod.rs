@@ -10,6 +10,7 @@
 
 pub mod dist;
 mod ldt;
+pub mod opening;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
