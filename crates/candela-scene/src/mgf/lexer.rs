@@ -26,6 +26,7 @@ pub struct LineReader {
     src: Box<dyn Source>,
     pos: Pos,
     phys: Vec<u8>,
+    raw: Vec<u8>,
 }
 
 impl LineReader {
@@ -38,6 +39,7 @@ impl LineReader {
                 lineno: 0,
             },
             phys: Vec::new(),
+            raw: Vec::new(),
         }
     }
 
@@ -70,6 +72,22 @@ impl LineReader {
 
     /// [`LineReader::next_line`] appending to `out` instead of replacing it.
     pub fn append_line(&mut self, out: &mut String) -> Result<Option<usize>> {
+        let mut raw = std::mem::take(&mut self.raw);
+        raw.clear();
+        let r = self.append_raw(&mut raw);
+        // invalid UTF-8 is replaced as it would be piece by piece: the pieces of a
+        // continued line are joined by a space, which no sequence can span
+        match std::str::from_utf8(&raw) {
+            Ok(s) => out.push_str(s),
+            Err(_) => out.push_str(&String::from_utf8_lossy(&raw)),
+        }
+        self.raw = raw;
+        r
+    }
+
+    /// [`LineReader::append_line`] as raw bytes, not checked for UTF-8 (the caller checks
+    /// a whole batch of lines at once).
+    pub fn append_raw(&mut self, out: &mut Vec<u8>) -> Result<Option<usize>> {
         let first = self.pos.lineno + 1;
         let mut total = 0usize;
         let mut any = false;
@@ -91,7 +109,7 @@ impl LineReader {
                     if !continued {
                         return Ok(Some(first));
                     }
-                    out.push(' ');
+                    out.push(b' ');
                     continue;
                 }
             }
@@ -106,7 +124,7 @@ impl LineReader {
             if !append_body(&self.phys, ended, out) {
                 return Ok(Some(first));
             }
-            out.push(' ');
+            out.push(b' ');
         }
     }
 
@@ -151,7 +169,7 @@ impl LineReader {
 
 /// Appends a physical line to `out`, less its newline (and a carriage return before it) and
 /// a continuation backslash; returns whether the line was continued.
-fn append_body(phys: &[u8], ended: bool, out: &mut String) -> bool {
+fn append_body(phys: &[u8], ended: bool, out: &mut Vec<u8>) -> bool {
     let mut body = phys;
     if ended {
         body = &body[..body.len() - 1];
@@ -163,10 +181,7 @@ fn append_body(phys: &[u8], ended: bool, out: &mut String) -> bool {
     if continued {
         body = &body[..body.len() - 1];
     }
-    match std::str::from_utf8(body) {
-        Ok(s) => out.push_str(s),
-        Err(_) => out.push_str(&String::from_utf8_lossy(body)),
-    }
+    out.extend_from_slice(body);
     continued
 }
 
@@ -192,8 +207,8 @@ pub fn split_words<'a>(line: &'a str, toks: &mut Tokens<'a>) {
 
 /// The byte ranges of the words of `text[from..]` (split as [`split_words`] does),
 /// appended to `out`.
-pub fn word_spans(text: &str, from: usize, out: &mut Vec<(usize, usize)>) {
-    let b = text.as_bytes();
+pub fn word_spans(text: &[u8], from: usize, out: &mut Vec<(usize, usize)>) {
+    let b = text;
     let mut i = from;
     while i < b.len() {
         while i < b.len() && b[i].is_ascii_whitespace() {
@@ -234,7 +249,11 @@ const POW10: [f64; 16] = [
 /// exact power of ten, one correctly rounded division, the same value `str::parse` gives);
 /// anything else goes through `str::parse`.
 pub fn parse_flt(s: &str) -> Option<f64> {
-    let b = s.as_bytes();
+    parse_flt_bytes(s.as_bytes())
+}
+
+/// [`parse_flt`] of the bytes of a word (None when they are not a number).
+pub fn parse_flt_bytes(b: &[u8]) -> Option<f64> {
     let (neg, digits) = match b.first() {
         Some(b'-') => (true, &b[1..]),
         Some(b'+') => (false, &b[1..]),
@@ -268,6 +287,7 @@ pub fn parse_flt(s: &str) -> Option<f64> {
     if !ok_chars {
         return None;
     }
+    let s = std::str::from_utf8(b).ok()?;
     s.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 

@@ -6,7 +6,7 @@
 //! next instance of an `xf -a` array) stops the thread and starts one at the new position.
 
 use super::error::{ErrorKind, MgfError, Result};
-use super::lexer::{parse_flt, word_spans, LineReader, Pos, Source};
+use super::lexer::{parse_flt_bytes, word_spans, LineReader, Pos, Source};
 use std::ops::Range;
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::thread::JoinHandle;
@@ -91,40 +91,70 @@ impl Batch {
 
     /// Reads lines until the batch is full; true when the input ended (or failed).
     fn fill(&mut self, lines: &mut LineReader) -> bool {
-        while self.text.len() < BATCH_BYTES && self.lines.len() < BATCH_LINES {
-            let start = self.text.len();
-            match lines.append_line(&mut self.text) {
+        // the lines are gathered as bytes and checked for UTF-8 once, at the end
+        let mut text = std::mem::take(&mut self.text).into_bytes();
+        text.clear();
+        let mut last = false;
+        while text.len() < BATCH_BYTES && self.lines.len() < BATCH_LINES {
+            let start = text.len();
+            match lines.append_raw(&mut text) {
                 Ok(Some(first)) => {
                     let w0 = self.words.len();
-                    word_spans(&self.text, start, &mut self.words);
+                    word_spans(&text, start, &mut self.words);
                     let w = &self.words[w0..];
-                    let word = |k: usize| &self.text[w[k].0..w[k].1];
+                    let word = |k: usize| &text[w[k].0..w[k].1];
                     let mut numbers = None;
-                    if w.len() == 4 && matches!(word(0), "p" | "n") {
-                        if let (Some(x), Some(y), Some(z)) =
-                            (parse_flt(word(1)), parse_flt(word(2)), parse_flt(word(3)))
-                        {
+                    if w.len() == 4 && matches!(word(0), b"p" | b"n") {
+                        if let (Some(x), Some(y), Some(z)) = (
+                            parse_flt_bytes(word(1)),
+                            parse_flt_bytes(word(2)),
+                            parse_flt_bytes(word(3)),
+                        ) {
                             numbers = Some([x, y, z]);
                         }
                     }
                     self.lines.push(Line {
                         start,
-                        end: self.text.len(),
+                        end: text.len(),
                         words_end: self.words.len(),
                         first,
                         next: lines.pos(),
                         numbers,
                     });
                 }
-                Ok(None) => return true,
+                Ok(None) => {
+                    last = true;
+                    break;
+                }
                 Err(e) => {
-                    self.text.truncate(start);
+                    text.truncate(start);
                     self.error = Some(e);
-                    return true;
+                    last = true;
+                    break;
                 }
             }
         }
-        false
+        self.text = match String::from_utf8(text) {
+            Ok(s) => s,
+            Err(e) => self.lossy(&e.into_bytes()),
+        };
+        last
+    }
+
+    /// The text of the lines with invalid UTF-8 replaced line by line (as
+    /// [`LineReader::append_line`] does), their ranges and words set anew.
+    fn lossy(&mut self, raw: &[u8]) -> String {
+        let mut text = String::with_capacity(raw.len() + 64);
+        self.words.clear();
+        for l in &mut self.lines {
+            let line = String::from_utf8_lossy(&raw[l.start..l.end]);
+            l.start = text.len();
+            text.push_str(&line);
+            l.end = text.len();
+            word_spans(text.as_bytes(), l.start, &mut self.words);
+            l.words_end = self.words.len();
+        }
+        text
     }
 }
 
@@ -342,6 +372,24 @@ mod tests {
             k += 1;
         }
         assert_eq!(k, got.len());
+    }
+
+    #[test]
+    fn invalid_utf8_is_replaced_per_line() {
+        let mut raw = b"a \xe2\x82 b\nc \\\n\xff d\n".to_vec();
+        raw.extend_from_slice("e \u{e9}\n".as_bytes());
+        let mut r = ReadAhead::new(Box::new(Cursor::new(raw.clone())));
+        let got = lines_of(&mut r).unwrap();
+        let mut lr = LineReader::new(Box::new(Cursor::new(raw)));
+        let mut s = String::new();
+        for g in &got {
+            assert_eq!(lr.next_line(&mut s).unwrap(), Some(g.0));
+            assert_eq!(g.1, s);
+            let w: Vec<&str> = s.split_ascii_whitespace().collect();
+            assert_eq!(g.2, w);
+        }
+        assert_eq!(got.len(), 3);
+        assert_eq!(got[1].2, ["c", "\u{fffd}", "d"]);
     }
 
     #[test]
