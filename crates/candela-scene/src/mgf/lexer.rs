@@ -259,27 +259,32 @@ pub fn parse_flt_bytes(b: &[u8]) -> Option<f64> {
         Some(b'+') => (false, &b[1..]),
         _ => (false, b),
     };
-    let mut m: u64 = 0;
-    let mut nd = 0usize;
-    let mut frac: Option<usize> = None;
-    let mut plain = digits.len() <= 16;
-    if plain {
-        for (k, &c) in digits.iter().enumerate() {
-            if c.is_ascii_digit() {
-                m = m * 10 + u64::from(c - b'0');
-                nd += 1;
-            } else if c == b'.' && frac.is_none() {
-                frac = Some(k);
-            } else {
-                plain = false;
-                break;
-            }
+    let n = digits.len();
+    if n <= 16 {
+        // digits, then optionally a point and more digits: at most 16 digits in all, so
+        // the integer `m` cannot overflow
+        let mut m: u64 = 0;
+        let mut i = 0;
+        while i < n && digits[i].is_ascii_digit() {
+            m = m * 10 + u64::from(digits[i] - b'0');
+            i += 1;
         }
-    }
-    if plain && nd > 0 && nd <= 15 {
-        let k = frac.map(|f| digits.len() - 1 - f).unwrap_or(0);
-        let v = m as f64 / POW10[k];
-        return Some(if neg { -v } else { v });
+        let mut nd = i;
+        let mut k = 0;
+        if i < n && digits[i] == b'.' {
+            i += 1;
+            let s = i;
+            while i < n && digits[i].is_ascii_digit() {
+                m = m * 10 + u64::from(digits[i] - b'0');
+                i += 1;
+            }
+            k = i - s;
+            nd += k;
+        }
+        if i == n && nd > 0 && nd <= 15 {
+            let v = m as f64 / POW10[k];
+            return Some(if neg { -v } else { v });
+        }
     }
     let ok_chars = b
         .iter()
