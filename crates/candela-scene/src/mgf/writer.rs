@@ -36,6 +36,7 @@ pub struct Writer<W: Write> {
     keep: [bool; COUNT],
     apply_xf: bool,
     written: HashMap<String, (u64, u64)>,
+    buf: Vec<u8>,
     /// Faces written.
     pub faces: u64,
 }
@@ -52,6 +53,7 @@ impl<W: Write> Writer<W> {
             keep,
             apply_xf: !keep[Entity::Xf.index()],
             written: HashMap::new(),
+            buf: Vec::new(),
             faces: 0,
         }
     }
@@ -100,14 +102,17 @@ impl<W: Write> Writer<W> {
     }
 
     fn line(&mut self, args: &[&str]) -> Result<(), MgfError> {
-        let mut r = Ok(());
+        // the words joined in a reused buffer, then one write
+        let buf = &mut self.buf;
+        buf.clear();
         for (i, a) in args.iter().enumerate() {
             if i > 0 {
-                r = r.and(self.out.write_all(b" "));
+                buf.push(b' ');
             }
-            r = r.and(self.out.write_all(a.as_bytes()));
+            buf.extend_from_slice(a.as_bytes());
         }
-        r.and(self.out.write_all(b"\n")).map_err(io_err)
+        buf.push(b'\n');
+        self.out.write_all(buf).map_err(io_err)
     }
 
     fn geometry(&mut self, st: &State, e: Entity, args: &[&str]) -> Result<(), MgfError> {
