@@ -204,6 +204,8 @@ impl Worker {
 /// Reads logical lines, with their words, a few batches ahead of the caller.
 pub struct ReadAhead {
     worker: Option<Worker>,
+    /// The source, once the thread has read it to its end.
+    idle: Option<Box<dyn Source>>,
     /// Why no thread runs, when starting one failed.
     failed: Option<String>,
     /// The error after the lines handed out last.
@@ -219,6 +221,7 @@ impl ReadAhead {
     pub fn new(src: Box<dyn Source>) -> ReadAhead {
         let mut r = ReadAhead {
             worker: None,
+            idle: None,
             failed: None,
             pending: None,
             done: false,
@@ -242,7 +245,7 @@ impl ReadAhead {
     fn stop(&mut self) -> Result<Option<Box<dyn Source>>> {
         match self.worker.take() {
             Some(w) => w.stop().map(Some),
-            None => Ok(None),
+            None => Ok(self.idle.take()),
         }
     }
 
@@ -304,8 +307,13 @@ impl ReadAhead {
                     }
                     self.recycle(b);
                 }
-                // the thread has sent everything
-                Err(_) => self.done = true,
+                // the thread has sent everything, or failed: its end says which
+                Err(_) => {
+                    self.done = true;
+                    if let Some(w) = self.worker.take() {
+                        self.idle = Some(w.stop()?);
+                    }
+                }
             }
         }
     }
@@ -319,8 +327,10 @@ impl ReadAhead {
 }
 
 impl Drop for ReadAhead {
+    /// Closes the queue and leaves the thread to end at its next batch (not waiting for
+    /// it: a thread waiting on a slow pipe must not hold up the caller's error).
     fn drop(&mut self) {
-        let _ = self.stop();
+        self.worker.take();
     }
 }
 
@@ -406,6 +416,9 @@ mod tests {
         let got = lines_of(&mut r).unwrap();
         assert_eq!(got.len(), 1);
         assert_eq!((got[0].0, got[0].1.as_str()), (2, "b 2"));
+        // again, after the end (the thread has finished)
+        r.seek(p).unwrap();
+        assert_eq!(lines_of(&mut r).unwrap().len(), 1);
         text.push_str(&format!("# {}\n", "x".repeat(5000)));
         let mut r = reader(&text);
         let b = r.next_batch().unwrap().unwrap();
