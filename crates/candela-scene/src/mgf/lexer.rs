@@ -3,14 +3,14 @@
 //! parser re-reads the body of an `xf -a` array, as `mg_fgetpos`/`mg_fgoto` do).
 
 use super::error::{ErrorKind, MgfError, Result};
-use std::io::{BufRead, Read, Seek, SeekFrom};
+use std::io::{BufRead, Seek, SeekFrom};
 
 /// Longest logical line, continuations included (`MG_MAXLINE`).
 pub const MAX_LINE: usize = 4096;
 
-/// Anything the parser can read from.
-pub trait Source: BufRead + Seek {}
-impl<T: BufRead + Seek> Source for T {}
+/// Anything the parser can read from (sent to the read-ahead thread, hence `Send`).
+pub trait Source: BufRead + Seek + Send {}
+impl<T: BufRead + Seek + Send> Source for T {}
 
 /// A position to come back to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,6 +26,7 @@ pub struct LineReader {
     src: Box<dyn Source>,
     pos: Pos,
     phys: Vec<u8>,
+    raw: Vec<u8>,
 }
 
 impl LineReader {
@@ -38,7 +39,13 @@ impl LineReader {
                 lineno: 0,
             },
             phys: Vec::new(),
+            raw: Vec::new(),
         }
+    }
+
+    /// The source back, for reading on from [`LineReader::pos`].
+    pub fn into_source(self) -> Box<dyn Source> {
+        self.src
     }
 
     /// Where the next line starts.
@@ -60,27 +67,92 @@ impl LineReader {
     /// end. A line longer than [`MAX_LINE`] is an `LineTooLong` error.
     pub fn next_line(&mut self, out: &mut String) -> Result<Option<usize>> {
         out.clear();
+        self.append_line(out)
+    }
+
+    /// [`LineReader::next_line`] appending to `out` instead of replacing it.
+    pub fn append_line(&mut self, out: &mut String) -> Result<Option<usize>> {
+        let mut raw = std::mem::take(&mut self.raw);
+        raw.clear();
+        let r = self.append_raw(&mut raw);
+        // invalid UTF-8 is replaced as it would be piece by piece: the pieces of a
+        // continued line are joined by a space, which no sequence can span
+        match std::str::from_utf8(&raw) {
+            Ok(s) => out.push_str(s),
+            Err(_) => out.push_str(&String::from_utf8_lossy(&raw)),
+        }
+        self.raw = raw;
+        r
+    }
+
+    /// [`LineReader::append_line`] as raw bytes, not checked for UTF-8 (the caller checks
+    /// a whole batch of lines at once).
+    pub fn append_raw(&mut self, out: &mut Vec<u8>) -> Result<Option<usize>> {
         let first = self.pos.lineno + 1;
         let mut total = 0usize;
         let mut any = false;
         loop {
-            self.phys.clear();
-            let limit = (MAX_LINE + 2 - total.min(MAX_LINE)) as u64;
-            let n = (&mut self.src)
-                .take(limit)
-                .read_until(b'\n', &mut self.phys)
+            // usually the whole physical line is in the read buffer: take it from there
+            let avail = self
+                .src
+                .fill_buf()
                 .map_err(|e| MgfError::with_text(ErrorKind::Io, e.to_string()))?;
+            if let Some(i) = memchr::memchr(b'\n', avail) {
+                let n = i + 1;
+                if total + n <= MAX_LINE {
+                    let continued = append_body(&avail[..n], true, out);
+                    self.src.consume(n);
+                    self.pos.offset += n as u64;
+                    self.pos.lineno += 1;
+                    total += n;
+                    any = true;
+                    if !continued {
+                        return Ok(Some(first));
+                    }
+                    out.push(b' ');
+                    continue;
+                }
+            }
+            // else gather it across buffer refills
+            let ended = self.physical(total, first)?;
+            let n = self.phys.len();
             if n == 0 {
                 return Ok(if any { Some(first) } else { None });
             }
             any = true;
-            self.pos.offset += n as u64;
-            let ended = self.phys.last() == Some(&b'\n');
+            total += n;
+            if !append_body(&self.phys, ended, out) {
+                return Ok(Some(first));
+            }
+            out.push(b' ');
+        }
+    }
+
+    /// Reads one physical line, its newline included, into `phys` (empty at the end of the
+    /// input); `total` bytes of the logical line were read before it. Returns whether it
+    /// ended with a newline. Fails with `LineTooLong` as soon as the logical line passes
+    /// [`MAX_LINE`] bytes, so that memory stays bounded.
+    fn physical(&mut self, total: usize, first: usize) -> Result<bool> {
+        self.phys.clear();
+        loop {
+            let avail = self
+                .src
+                .fill_buf()
+                .map_err(|e| MgfError::with_text(ErrorKind::Io, e.to_string()))?;
+            if avail.is_empty() {
+                return Ok(false);
+            }
+            let (take, ended) = match memchr::memchr(b'\n', avail) {
+                Some(i) => (i + 1, true),
+                None => (avail.len(), false),
+            };
+            self.phys.extend_from_slice(&avail[..take]);
+            self.src.consume(take);
+            self.pos.offset += take as u64;
             if ended {
                 self.pos.lineno += 1;
             }
-            total += n;
-            if total > MAX_LINE || (!ended && n as u64 == limit) {
+            if total + self.phys.len() > MAX_LINE {
                 let shown: String =
                     String::from_utf8_lossy(&self.phys[..self.phys.len().min(60)]).into_owned();
                 return Err(MgfError {
@@ -88,23 +160,73 @@ impl LineReader {
                     ..MgfError::with_text(ErrorKind::LineTooLong, format!("{shown}..."))
                 });
             }
-            let mut body: &[u8] = &self.phys;
             if ended {
-                body = &body[..body.len() - 1];
-                if body.last() == Some(&b'\r') {
-                    body = &body[..body.len() - 1];
-                }
+                return Ok(true);
             }
-            if ended && body.last() == Some(&b'\\') {
-                out.push_str(&String::from_utf8_lossy(&body[..body.len() - 1]));
-                out.push(' ');
-                continue;
-            }
-            out.push_str(&String::from_utf8_lossy(body));
-            return Ok(Some(first));
         }
     }
 }
+
+/// Appends a physical line to `out`, less its newline (and a carriage return before it) and
+/// a continuation backslash; returns whether the line was continued.
+fn append_body(phys: &[u8], ended: bool, out: &mut Vec<u8>) -> bool {
+    let mut body = phys;
+    if ended {
+        body = &body[..body.len() - 1];
+        if body.last() == Some(&b'\r') {
+            body = &body[..body.len() - 1];
+        }
+    }
+    let continued = ended && body.last() == Some(&b'\\');
+    if continued {
+        body = &body[..body.len() - 1];
+    }
+    out.extend_from_slice(body);
+    continued
+}
+
+/// Splits a line into its words at ASCII white space, into `toks` (cleared first).
+pub fn split_words<'a>(line: &'a str, toks: &mut Tokens<'a>) {
+    toks.clear();
+    let b = line.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i == b.len() {
+            break;
+        }
+        let s = i;
+        while i < b.len() && !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        toks.push(&line[s..i]);
+    }
+}
+
+/// The byte ranges of the words of `text[from..]` (split as [`split_words`] does),
+/// appended to `out`.
+pub fn word_spans(text: &[u8], from: usize, out: &mut Vec<(usize, usize)>) {
+    let b = text;
+    let mut i = from;
+    while i < b.len() {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i == b.len() {
+            break;
+        }
+        let s = i;
+        while i < b.len() && !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        out.push((s, i));
+    }
+}
+
+/// The words of one entity line, kept on the stack for the usual short lines.
+pub type Tokens<'a> = smallvec::SmallVec<[&'a str; 24]>;
 
 /// Is `s` an integer (`isint`)?
 pub fn is_int(s: &str) -> bool {
@@ -114,10 +236,64 @@ pub fn is_int(s: &str) -> bool {
 
 /// Is `s` a floating-point number (`isflt`)? Finite values only.
 pub fn is_flt(s: &str) -> bool {
-    let ok_chars = s
-        .bytes()
-        .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'));
-    ok_chars && s.parse::<f64>().map(|v| v.is_finite()).unwrap_or(false)
+    parse_flt(s).is_some()
+}
+
+/// Powers of ten that are exact in an `f64`.
+const POW10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// The value of a floating-point argument (`isflt` then `atof`), None when `s` is not one.
+/// Plain decimals of at most 15 digits take a fast exact path (an exact integer over an
+/// exact power of ten, one correctly rounded division, the same value `str::parse` gives);
+/// anything else goes through `str::parse`.
+pub fn parse_flt(s: &str) -> Option<f64> {
+    parse_flt_bytes(s.as_bytes())
+}
+
+/// [`parse_flt`] of the bytes of a word (None when they are not a number).
+pub fn parse_flt_bytes(b: &[u8]) -> Option<f64> {
+    let (neg, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        Some(b'+') => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let n = digits.len();
+    if n <= 16 {
+        // digits, then optionally a point and more digits: at most 16 digits in all, so
+        // the integer `m` cannot overflow
+        let mut m: u64 = 0;
+        let mut i = 0;
+        while i < n && digits[i].is_ascii_digit() {
+            m = m * 10 + u64::from(digits[i] - b'0');
+            i += 1;
+        }
+        let mut nd = i;
+        let mut k = 0;
+        if i < n && digits[i] == b'.' {
+            i += 1;
+            let s = i;
+            while i < n && digits[i].is_ascii_digit() {
+                m = m * 10 + u64::from(digits[i] - b'0');
+                i += 1;
+            }
+            k = i - s;
+            nd += k;
+        }
+        if i == n && nd > 0 && nd <= 15 {
+            let v = m as f64 / POW10[k];
+            return Some(if neg { -v } else { v });
+        }
+    }
+    let ok_chars = b
+        .iter()
+        .all(|c| c.is_ascii_digit() || matches!(c, b'+' | b'-' | b'.' | b'e' | b'E'));
+    if !ok_chars {
+        return None;
+    }
+    let s = std::str::from_utf8(b).ok()?;
+    s.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
 /// Is `s` a name (`isname`): a letter then printing non-white characters?
@@ -132,11 +308,7 @@ pub fn is_name(s: &str) -> bool {
 
 /// Parses a float argument or fails with `ArgType`.
 pub fn flt(s: &str) -> std::result::Result<f64, ErrorKind> {
-    if is_flt(s) {
-        Ok(s.parse().unwrap_or(0.0))
-    } else {
-        Err(ErrorKind::ArgType)
-    }
+    parse_flt(s).ok_or(ErrorKind::ArgType)
 }
 
 /// Parses an integer argument or fails with `ArgType`.
@@ -287,6 +459,72 @@ mod tests {
         assert_eq!(fmt_g12(1e12), "1e+12");
         assert_eq!(fmt_g12(0.951056516295), "0.951056516295");
         assert_eq!(fmt_g12(-1.5e100), "-1.5e+100");
+    }
+
+    #[test]
+    fn fast_floats_match_std() {
+        let mut cases: Vec<String> = [
+            "0",
+            "-0",
+            "+1",
+            "1.",
+            ".5",
+            "-.5",
+            "0.1",
+            "123456789012345",
+            "1234567890123456",
+            "0.000000000000001",
+            "-99.9995",
+            "3.14159265358979",
+            "1e3",
+            "1.5E-3",
+            ".",
+            "-",
+            "+",
+            "",
+            "1.2.3",
+            "1-2",
+            "inf",
+            "nan",
+            "0x10",
+            "1e400",
+            "12a",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let mut x: u64 = 12345;
+        for _ in 0..20000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let digits = format!("{}", x >> (x % 40));
+            let cut = (x as usize / 7) % (digits.len() + 1);
+            let sign = ["", "-", "+"][(x as usize / 3) % 3];
+            cases.push(format!("{sign}{}.{}", &digits[..cut], &digits[cut..]));
+            cases.push(format!("{sign}{digits}"));
+        }
+        for s in &cases {
+            let ok = s
+                .bytes()
+                .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'));
+            let want = if ok {
+                s.parse::<f64>().ok().filter(|v| v.is_finite())
+            } else {
+                None
+            };
+            let got = parse_flt(s);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{s}");
+        }
+    }
+
+    #[test]
+    fn words() {
+        let mut t = Tokens::new();
+        split_words("  f a\tb  c\r ", &mut t);
+        assert_eq!(t.as_slice(), ["f", "a", "b", "c"]);
+        split_words(" \t", &mut t);
+        assert!(t.is_empty());
     }
 
     #[test]

@@ -64,13 +64,11 @@ impl Handler for Stats {
         e == Entity::Face
     }
 
-    fn entity(&mut self, st: &State, _e: Entity, args: &[&str]) -> Result<(), MgfError> {
+    fn entity(&mut self, st: &State, _e: Entity, _args: &[&str]) -> Result<(), MgfError> {
         let x = st.transform();
-        let mut pts = Vec::with_capacity(args.len() - 1);
-        for name in &args[1..] {
-            let v = st.vertex(name).ok_or(super::error::ErrorKind::Undefined)?;
-            pts.push(x.point(v.p));
-        }
+        let mut pts: smallvec::SmallVec<[[f64; 3]; 8]> = smallvec::SmallVec::new();
+        // the parser has looked the face's vertices up already
+        pts.extend(st.face_vertices().iter().map(|v| x.point(v.p)));
         let m = st.material();
         if self.check_materials {
             m.check()?;
@@ -86,11 +84,10 @@ impl Handler for Stats {
         self.faces += 1;
         self.face_vertices += pts.len() as u64;
         let name = st.materials.current_name().unwrap_or("(unnamed)");
-        if !self.materials.contains_key(name) {
-            self.materials
-                .insert(name.to_string(), MaterialStats::default());
-        }
-        let ms = self.materials.get_mut(name).expect("inserted above");
+        let ms = match self.materials.get_mut(name) {
+            Some(ms) => ms,
+            None => self.materials.entry(name.to_string()).or_default(),
+        };
         ms.faces += 1;
         ms.area += area;
         ms.ed = m.ed;
