@@ -51,7 +51,9 @@ fn test_image() -> Image {
 fn xyz_of(img: &Image) -> Vec<[f64; 3]> {
     let mut x = img.clone();
     x.convert_colorimetry(Colorimetry::Xyz).unwrap();
-    let k = 1.0 / x.exposure;
+    // Absolute cd/m² (formats differ in how they split scale and exposure: XYZE stores
+    // cd/m² with EXPOSURE=1/179 for radiance-scaled pictures).
+    let k = x.cd_per_unit();
     x.data()
         .chunks_exact(3)
         .map(|p| [p[0] as f64 * k, p[1] as f64 * k, p[2] as f64 * k])
