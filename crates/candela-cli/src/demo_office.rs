@@ -62,6 +62,7 @@ fn scene_args() -> SceneArgs {
         space: "sharp".into(),
         illuminant: None,
         nqcdivs: 5,
+        flatten_includes: false,
         bounces: 8,
         seed: 0,
     }

@@ -132,6 +132,10 @@ pub struct SceneArgs {
     /// Subdivisions per quarter circle for cylinders, cones, rings and tori.
     #[arg(long, default_value_t = 5)]
     pub nqcdivs: usize,
+    /// Expand MGF includes into world triangles instead of instancing them (each
+    /// included file is otherwise stored once and placed by its transforms).
+    #[arg(long)]
+    pub flatten_includes: bool,
     /// Most scattering events per path.
     #[arg(long, default_value_t = 8)]
     pub bounces: u32,
@@ -165,6 +169,7 @@ pub fn load_scene_bands(
     let opts = LoadOptions {
         nqcdivs: a.nqcdivs,
         embedded,
+        flatten_includes: a.flatten_includes,
     };
     let mut scene = match text {
         Some(t) => candela_render::load_str(&a.scene.display().to_string(), t, &colour, &opts)?,
@@ -516,6 +521,14 @@ pub fn print_scene(scene: &Scene) {
             ""
         }
     );
+    if st.instances > 0 {
+        eprintln!(
+            "instancing: {} placements of {} prototypes (an included file per entry context) stand for {} triangles",
+            st.instances,
+            scene.prototypes.len(),
+            st.instanced_triangles
+        );
+    }
     eprintln!(
         "colour: prefiltered into {} for {}",
         c.space_name(),

@@ -8,6 +8,7 @@ pub mod colour;
 pub mod denoise;
 pub mod error;
 pub mod geometry;
+pub mod instance;
 pub mod integrator;
 pub mod light;
 pub mod loader;

@@ -7,6 +7,7 @@
 use crate::colour::ColourSetup;
 use crate::error::{RenderError, Result};
 use crate::geometry::{Sphere, Triangle};
+use crate::instance::{Affine, Instance, Prototype};
 use crate::light::{Emitter, Luminaire, Profile, Shape};
 use crate::material::{Interface, Material};
 use crate::math::V3;
@@ -30,6 +31,8 @@ pub struct LoadOptions {
     pub nqcdivs: usize,
     /// Files the scene may refer to by name (`ies` paths) without touching the disk.
     pub embedded: Vec<(String, String)>,
+    /// Expand every include into world-space triangles instead of instancing it.
+    pub flatten_includes: bool,
 }
 
 /// A luminaire as read, before colours are known.
@@ -53,6 +56,67 @@ struct Collector {
     degenerate: u64,
     embedded: HashMap<String, String>,
     warnings: Vec<String>,
+    /// Handle `i` includes as instances (the top level only: inside a prototype the
+    /// parser expands includes).
+    instancing: bool,
+    nqcdivs: usize,
+    prototypes: Vec<RawPrototype>,
+    /// Prototype of each included file read in a given material and colour context,
+    /// with the contexts it leaves.
+    prototype_of: HashMap<(PathBuf, String), (u32, State)>,
+    /// Placements: prototype and object-to-world transform.
+    placed: Vec<(u32, Xform)>,
+}
+
+/// An included file as read once in its own frame (materials index the including
+/// collector's list).
+struct RawPrototype {
+    triangles: Vec<Triangle>,
+    spheres: Vec<Sphere>,
+    luminaires: Vec<RawLuminaire>,
+    faces: u64,
+    degenerate: u64,
+}
+
+/// What an included file's content depends on besides the file: the current material
+/// (by definition, not by when it was made: a file that redefines a material
+/// identically each time it is read still maps to one prototype) and colour.
+fn context_key(st: &State) -> String {
+    let mut material = st.material().clone();
+    material.clock = 0;
+    format!(
+        "{:?}|{material:?}|{:?}",
+        st.materials.current_name(),
+        st.color()
+    )
+}
+
+/// The transforms of every element of an `xf` array (`-a`), or just `outer`, in the
+/// parser's order (last dimension fastest).
+fn placements(outer: Xform, spec: Option<&XfSpec>) -> Vec<Xform> {
+    let Some(s) = spec else {
+        return vec![outer];
+    };
+    let mut idx = vec![0usize; s.dims.len()];
+    let mut out = Vec::new();
+    loop {
+        out.push(outer.after(&s.instance(&idx)));
+        let mut k = idx.len();
+        let more = loop {
+            if k == 0 {
+                break false;
+            }
+            k -= 1;
+            idx[k] += 1;
+            if idx[k] < s.dims[k] {
+                break true;
+            }
+            idx[k] = 0;
+        };
+        if !more {
+            return out;
+        }
+    }
 }
 
 fn finite3(p: [f64; 3]) -> bool {
@@ -176,33 +240,7 @@ impl Collector {
         }
         .map_err(|e| MgfError::with_text(ErrorKind::NoFile, e.to_string()))?;
         let dist = Distribution::new(&file);
-        let outer = st.transform();
-        let instances: Vec<Xform> = match &spec {
-            None => vec![outer],
-            Some(s) => {
-                let mut idx = vec![0usize; s.dims.len()];
-                let mut out = Vec::new();
-                loop {
-                    out.push(outer.after(&s.instance(&idx)));
-                    let mut k = 0;
-                    loop {
-                        if k == idx.len() {
-                            break;
-                        }
-                        idx[k] += 1;
-                        if idx[k] < s.dims[k] {
-                            break;
-                        }
-                        idx[k] = 0;
-                        k += 1;
-                    }
-                    if k == idx.len() {
-                        break;
-                    }
-                }
-                out
-            }
-        };
+        let instances = placements(st.transform(), spec.as_ref());
         for xf in instances {
             self.luminaires.push(RawLuminaire {
                 file: file.clone(),
@@ -218,9 +256,107 @@ impl Collector {
     }
 }
 
+impl Collector {
+    /// `i file [xf ...]`: the file is read once per material and colour context, in its
+    /// own frame, by a second parser that starts from the current contexts, and placed
+    /// once per array element. Geometry that emits or transmits specularly (lights,
+    /// window panes) is later flattened into the world, since light sampling and
+    /// shadow rays need it there.
+    fn include(&mut self, st: &State, args: &[&str]) -> std::result::Result<(), MgfError> {
+        let p = Path::new(args[1]);
+        let path = if p.is_relative() {
+            st.file_dir.join(p)
+        } else {
+            p.to_path_buf()
+        };
+        let spec = if args.len() > 2 {
+            Some(XfSpec::parse(&args[2..])?)
+        } else {
+            None
+        };
+        // Array elements are read one after another, each in the contexts the one
+        // before left (as the parser would expand them).
+        let mut state = st.clone();
+        for x in placements(st.transform(), spec.as_ref()) {
+            let key = (
+                std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone()),
+                context_key(&state),
+            );
+            let proto = match self.prototype_of.get(&key) {
+                Some((k, after)) => {
+                    state = after.clone();
+                    *k
+                }
+                None => {
+                    let (k, after) =
+                        self.read_prototype(&state, &path)
+                            .map_err(|inner| MgfError {
+                                inner: Some(Box::new(inner)),
+                                ..MgfError::with_text(ErrorKind::Include, args[1])
+                            })?;
+                    self.prototype_of.insert(key, (k, after.clone()));
+                    state = after;
+                    k
+                }
+            };
+            self.placed.push((proto, x));
+        }
+        Ok(())
+    }
+
+    /// Reads `path` in the contexts of `st` (without its transforms) as a new prototype;
+    /// returns it and the contexts the file leaves.
+    fn read_prototype(
+        &mut self,
+        st: &State,
+        path: &Path,
+    ) -> std::result::Result<(u32, State), MgfError> {
+        let child = Collector {
+            embedded: self.embedded.clone(),
+            nqcdivs: self.nqcdivs,
+            ..Collector::default()
+        };
+        let mut parser = Parser::new(child);
+        if self.nqcdivs > 0 {
+            parser.nqcdivs = self.nqcdivs;
+        }
+        // The contexts in force, without the transforms: the file is read in its frame.
+        parser.state = st.clone();
+        parser.state.xf.clear();
+        parser.load(path)?;
+        let after = parser.state;
+        let c = parser.handler;
+        self.warnings.extend(c.warnings);
+        // The child's materials join this list.
+        let base = self.materials.len() as u32;
+        self.materials.extend(c.materials);
+        let shift = |mut t: Triangle| {
+            t.material += base;
+            t
+        };
+        let proto = RawPrototype {
+            triangles: c.triangles.into_iter().map(shift).collect(),
+            spheres: c
+                .spheres
+                .into_iter()
+                .map(|mut s| {
+                    s.material += base;
+                    s
+                })
+                .collect(),
+            luminaires: c.luminaires,
+            faces: c.faces,
+            degenerate: c.degenerate,
+        };
+        self.prototypes.push(proto);
+        Ok((self.prototypes.len() as u32 - 1, after))
+    }
+}
+
 impl Handler for Collector {
     fn supports(&self, e: Entity) -> bool {
         matches!(e, Entity::Face | Entity::Sph | Entity::Ies)
+            || (self.instancing && e == Entity::Include)
     }
 
     fn entity(
@@ -233,6 +369,7 @@ impl Handler for Collector {
             Entity::Face => self.face(st, args),
             Entity::Sph => self.sphere(st, args),
             Entity::Ies => self.ies(st, args),
+            Entity::Include => self.include(st, args),
             _ => Ok(()),
         }
     }
@@ -261,6 +398,8 @@ pub fn load_str(
 fn new_parser(opts: &LoadOptions) -> Parser<Collector> {
     let c = Collector {
         embedded: opts.embedded.iter().cloned().collect(),
+        instancing: !opts.flatten_includes,
+        nqcdivs: opts.nqcdivs,
         ..Collector::default()
     };
     let mut p = Parser::new(c);
@@ -317,7 +456,78 @@ fn reflectance(c: &MgfColor, value: f64, setup: &ColourSetup) -> V3 {
     V3::from_f64(rgb.map(|x| x.max(0.0)))
 }
 
-fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
+/// Triangle `t` carried by `x` into the world (what the parser would have delivered had
+/// it expanded the include).
+fn placed_triangle(t: &Triangle, x: &Xform) -> Triangle {
+    let f = |v: V3| [v.x as f64, v.y as f64, v.z as f64];
+    Triangle {
+        p: t.p.map(|p| V3::from_f64(x.point(f(p)))),
+        n: t.n
+            .map(|n| n.map(|v| V3::from_f64(x.normal(f(v))).normalized())),
+        material: t.material,
+    }
+}
+
+/// Instances for the included prototypes whose triangles neither emit nor transmit
+/// specularly; everything else of an include (those triangles, spheres, luminaires) is
+/// placed into the world lists.
+fn place_includes(c: &mut Collector) -> (Vec<Prototype>, Vec<Instance>, u64) {
+    let mut prototypes = Vec::new();
+    let mut instances = Vec::new();
+    let mut instanced_triangles = 0u64;
+    let mut prototype_id: Vec<Option<u32>> = vec![None; c.prototypes.len()];
+    for (k, proto) in c.prototypes.iter().enumerate() {
+        let flat = proto.triangles.iter().any(|t| {
+            let m = &c.materials[t.material as usize].1;
+            m.ed > 0.0 || m.ts > 0.0
+        });
+        if !flat && !proto.triangles.is_empty() {
+            prototype_id[k] = Some(prototypes.len() as u32);
+            prototypes.push(Prototype::new(proto.triangles.clone()));
+        }
+    }
+    for &(k, ref x) in &c.placed {
+        let proto = &c.prototypes[k as usize];
+        c.faces += proto.faces;
+        c.degenerate += proto.degenerate;
+        match prototype_id[k as usize] {
+            Some(id) => {
+                let to_world = Affine::from_f64(x.m, x.t);
+                match Instance::new(id, to_world) {
+                    Some(inst) => {
+                        instances.push(inst);
+                        instanced_triangles += proto.triangles.len() as u64;
+                    }
+                    None => c.degenerate += proto.faces,
+                }
+            }
+            None => c
+                .triangles
+                .extend(proto.triangles.iter().map(|t| placed_triangle(t, x))),
+        }
+        for s in &proto.spheres {
+            let v = s.centre;
+            c.spheres.push(Sphere {
+                centre: V3::from_f64(x.point([v.x as f64, v.y as f64, v.z as f64])),
+                radius: x.length(s.radius as f64) as f32,
+                material: s.material,
+            });
+        }
+        for l in &proto.luminaires {
+            c.luminaires.push(RawLuminaire {
+                file: l.file.clone(),
+                dist: l.dist.clone(),
+                multiplier: l.multiplier,
+                xf: x.after(&l.xf),
+                colour: l.colour.clone(),
+            });
+        }
+    }
+    (prototypes, instances, instanced_triangles)
+}
+
+fn build(mut c: Collector, choice: &ColourChoice) -> Result<Scene> {
+    let (prototypes, instances, instanced_triangles) = place_includes(&mut c);
     // The dominant illuminant: the flux-weighted mix of the emitters' spectra.
     let mut parts: Vec<(f64, Spectrum)> = Vec::new();
     let mut area = vec![0f64; c.materials.len()];
@@ -358,6 +568,10 @@ fn build(c: Collector, choice: &ColourChoice) -> Result<Scene> {
     }
     scene.triangles = c.triangles;
     scene.spheres = c.spheres;
+    scene.stats.instances = instances.len() as u64;
+    scene.stats.instanced_triangles = instanced_triangles;
+    scene.prototypes = prototypes;
+    scene.instances = instances;
     // Emitted flux per unit area in Radiance watts (ed / 179), by material.
     let raw_ed: Vec<f32> = c
         .materials

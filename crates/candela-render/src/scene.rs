@@ -3,6 +3,7 @@
 
 use crate::bvh::{Aabb, Bvh};
 use crate::geometry::{hit_sphere, hit_triangle, Sheared, Sphere, Triangle};
+use crate::instance::{Instance, Prototype};
 use crate::light::{
     sample_cone, sample_shape, sphere_pdf_area, Emitter, Environment, Luminaire, PowerTable,
     Profile, Shape,
@@ -15,6 +16,11 @@ use crate::math::{offset_origin, Ray, V3};
 pub enum Prim {
     Triangle(u32),
     Sphere(u32),
+    /// A triangle of an instanced prototype (instances never emit).
+    Instanced {
+        instance: u32,
+        triangle: u32,
+    },
 }
 
 /// A ray–surface intersection.
@@ -39,6 +45,9 @@ pub struct SceneStats {
     pub triangles: u64,
     pub degenerate_faces: u64,
     pub spheres: u64,
+    /// Placements of instanced includes, and the triangles they stand for.
+    pub instances: u64,
+    pub instanced_triangles: u64,
     pub emitters: u64,
     pub luminaires: u64,
     pub warnings: Vec<String>,
@@ -70,6 +79,9 @@ struct Strategy {
 pub struct Scene {
     pub triangles: Vec<Triangle>,
     pub spheres: Vec<Sphere>,
+    /// Instanced geometry: prototypes and their placements (MGF includes).
+    pub prototypes: Vec<Prototype>,
+    pub instances: Vec<Instance>,
     pub materials: Vec<Material>,
     pub emitters: Vec<Emitter>,
     pub luminaires: Vec<Luminaire>,
@@ -98,8 +110,16 @@ impl Scene {
     /// Builds the acceleration structure and the light tables; call after adding
     /// primitives, emitters, luminaires and the environment.
     pub fn finish(&mut self) {
+        {
+            use rayon::prelude::*;
+            self.prototypes.par_iter_mut().for_each(Prototype::build);
+        }
         let mut bounds: Vec<Aabb> = self.triangles.iter().map(Triangle::bounds).collect();
         bounds.extend(self.spheres.iter().map(Sphere::bounds));
+        bounds.extend(self.instances.iter().map(|i| {
+            i.bounds(&self.prototypes[i.prototype as usize])
+                .unwrap_or(Aabb::EMPTY)
+        }));
         self.bounds = bounds.iter().copied().reduce(Aabb::union);
         self.bvh = Bvh::build(&bounds);
         // Store triangles in leaf order, so that a leaf's triangles share cache lines.
@@ -182,42 +202,68 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let sheared = Sheared::new(ray);
         let n_tri = self.triangles.len() as u32;
-        let mut best: Option<(f32, u32, [f32; 3])> = None;
+        let n_prim = n_tri + self.spheres.len() as u32;
+        let mut best: Option<(f32, Prim, [f32; 3])> = None;
         self.bvh.traverse(ray, t_max, |id, tm| {
             if id < n_tri {
                 if let Some((t, bc)) =
                     hit_triangle(ray, &sheared, &self.triangles[id as usize], 0.0, tm)
                 {
-                    best = Some((t, id, bc));
+                    best = Some((t, Prim::Triangle(id), bc));
                     return Some(t);
                 }
-            } else if let Some(t) = hit_sphere(ray, &self.spheres[(id - n_tri) as usize], 0.0, tm) {
-                best = Some((t, id, [0.0; 3]));
-                return Some(t);
+            } else if id < n_prim {
+                if let Some(t) = hit_sphere(ray, &self.spheres[(id - n_tri) as usize], 0.0, tm) {
+                    best = Some((t, Prim::Sphere(id - n_tri), [0.0; 3]));
+                    return Some(t);
+                }
+            } else {
+                let k = id - n_prim;
+                let inst = &self.instances[k as usize];
+                let proto = &self.prototypes[inst.prototype as usize];
+                if let Some((t, tri, bc)) = proto.intersect(&inst.object_ray(ray), tm) {
+                    let prim = Prim::Instanced {
+                        instance: k,
+                        triangle: tri,
+                    };
+                    best = Some((t, prim, bc));
+                    return Some(t);
+                }
             }
             Some(tm)
         });
-        let (t, id, bc) = best?;
+        let (t, prim, bc) = best?;
         let p = ray.at(t);
-        let (ng, ns, material, prim) = if id < n_tri {
-            let tri = &self.triangles[id as usize];
-            let ng = tri.cross().normalized();
-            let ns = match tri.n {
-                Some(n) => {
-                    let s = (n[0] * bc[0] + n[1] * bc[1] + n[2] * bc[2]).normalized();
-                    if s.dot(ng) < 0.0 {
-                        -s
-                    } else {
-                        s
-                    }
+        let shading = |tri: &Triangle, ng: V3, to_world: &dyn Fn(V3) -> V3| match tri.n {
+            Some(n) => {
+                let s = to_world(n[0] * bc[0] + n[1] * bc[1] + n[2] * bc[2]).normalized();
+                if s.dot(ng) < 0.0 {
+                    -s
+                } else {
+                    s
                 }
-                None => ng,
-            };
-            (ng, ns, tri.material, Prim::Triangle(id))
-        } else {
-            let s = &self.spheres[(id - n_tri) as usize];
-            let ng = (p - s.centre).normalized();
-            (ng, ng, s.material, Prim::Sphere(id - n_tri))
+            }
+            None => ng,
+        };
+        let (ng, ns, material) = match prim {
+            Prim::Triangle(id) => {
+                let tri = &self.triangles[id as usize];
+                let ng = tri.cross().normalized();
+                (ng, shading(tri, ng, &|v| v), tri.material)
+            }
+            Prim::Sphere(id) => {
+                let s = &self.spheres[id as usize];
+                let ng = (p - s.centre).normalized();
+                (ng, ng, s.material)
+            }
+            Prim::Instanced { instance, triangle } => {
+                let inst = &self.instances[instance as usize];
+                let tri = &self.prototypes[inst.prototype as usize].triangles[triangle as usize];
+                let ng = inst.world_normal(tri.cross());
+                let ng = if inst.mirrored { -ng } else { ng };
+                let ns = shading(tri, ng, &|v| inst.world_normal(v));
+                (ng, ns, tri.material)
+            }
         };
         Some(Hit {
             t,
@@ -242,6 +288,7 @@ impl Scene {
         let ray = Ray::new(o, d);
         let sheared = Sheared::new(&ray);
         let n_tri = self.triangles.len() as u32;
+        let n_prim = n_tri + self.spheres.len() as u32;
         let mut through = V3::ONE;
         let mut panes = 0;
         self.bvh.traverse(&ray, t_max, |id, tm| {
@@ -251,6 +298,16 @@ impl Scene {
                     return Some(tm);
                 }
                 (tri.material, tri.cross().normalized())
+            } else if id >= n_prim {
+                // Instanced geometry holds no panes (the loader flattens includes that
+                // do): any hit blocks.
+                let inst = &self.instances[(id - n_prim) as usize];
+                let proto = &self.prototypes[inst.prototype as usize];
+                if proto.occluded(&inst.object_ray(&ray), tm) {
+                    through = V3::ZERO;
+                    return None;
+                }
+                return Some(tm);
             } else {
                 let s = &self.spheres[(id - n_tri) as usize];
                 match hit_sphere(&ray, s, 0.0, tm) {
@@ -282,6 +339,7 @@ impl Scene {
         let e = match h.prim {
             Prim::Triangle(i) => self.tri_emitter.get(i as usize),
             Prim::Sphere(i) => self.sphere_emitter.get(i as usize),
+            Prim::Instanced { .. } => None,
         };
         let Some(&e) = e else { return V3::ZERO };
         if e == NONE {
@@ -329,6 +387,7 @@ impl Scene {
                     sphere_pdf_area(&self.spheres[i as usize], from, h.p, h.ng),
                 )
             }
+            Prim::Instanced { .. } => return 0.0,
         };
         let w = h.p - from;
         let d2 = w.length2();

@@ -61,6 +61,8 @@ pub struct Parser<H: Handler> {
     pub(crate) warp_cone_ends: bool,
     /// The numbers of the `p` or `n` line being handled, parsed ahead by the reader.
     numbers: Option<[f64; 3]>,
+    /// Inside includes the handler takes itself: entities update contexts only.
+    muted: usize,
 }
 
 impl<H: Handler> Parser<H> {
@@ -77,6 +79,7 @@ impl<H: Handler> Parser<H> {
             files: Vec::new(),
             warp_cone_ends: false,
             numbers: None,
+            muted: 0,
         }
     }
 
@@ -286,6 +289,9 @@ impl<H: Handler> Parser<H> {
     }
 
     fn client(&mut self, e: Entity, args: &[&str]) -> Result<()> {
+        if self.muted > 0 {
+            return Ok(());
+        }
         self.handler.entity(&self.state, e, args)
     }
 
@@ -331,9 +337,17 @@ impl<H: Handler> Parser<H> {
                     if args.len() < 2 {
                         return Err(ErrorKind::ArgCount.into());
                     }
-                } else {
-                    return self.include(args);
+                    self.client(e, args)?;
+                    // The handler takes the file's geometry itself (instancing); the file
+                    // is still read here, with the handler muted, for the contexts it
+                    // leaves behind: materials, colours and vertices an included file
+                    // defines stay in force after it.
+                    self.muted += 1;
+                    let r = self.include(args);
+                    self.muted -= 1;
+                    return r;
                 }
+                return self.include(args);
             }
             Entity::Face => {
                 if args.len() < 4 {
