@@ -14,7 +14,7 @@ if [ ! -x .venv/bin/python ]; then
 fi
 RAD=$(.venv/bin/python -c 'import pyradiance,os;print(os.path.dirname(pyradiance.__file__))')/bin
 export PATH="$RAD:$PATH" RAYPATH="$RAD/../lib"
-CANDELA=$PWD/target/release/candela
+CANDELA=${CARGO_TARGET_DIR:-$PWD/target}/release/candela
 SCENES=$PWD/conformance/scenes
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT

@@ -505,6 +505,51 @@ fn text_chunk(keyword: &str, text: &str) -> Option<Vec<u8>> {
     Some(png_chunk(b"tEXt", &data))
 }
 
+/// 8-bit sRGB codes of linear values in 0..=1, `round(255 · encode(v))`, by lookup:
+/// code i covers the linear values from the decoded midpoint below it, so the code is
+/// the number of midpoints <= v (the same result without a power function per
+/// sample). A table over `v` in steps of 1/[`Srgb8::CELLS`] gives a count that is at
+/// most a few midpoints short, and the walk up from it ends at the exact count, so
+/// the result equals a binary search over the midpoints without its unpredictable
+/// branches.
+struct Srgb8 {
+    midpoints: [f64; 255],
+    /// `start[j]`: midpoints <= (j − 1) / CELLS, a lower bound for any v in cell j.
+    start: Vec<u8>,
+}
+
+impl Srgb8 {
+    /// Table cells over 0..=1 (the midpoints are over 3e-4 apart, so at most three
+    /// lie in two cells).
+    const CELLS: usize = 4096;
+
+    fn new() -> Srgb8 {
+        let mut midpoints = [0.0; 255];
+        for (i, m) in midpoints.iter_mut().enumerate() {
+            *m = Transfer::Srgb.decode((i as f64 + 0.5) / 255.0);
+        }
+        let start = (0..=Self::CELLS)
+            .map(|j| {
+                let lower = (j as f64 - 1.0) / Self::CELLS as f64;
+                midpoints.partition_point(|&t| t <= lower) as u8
+            })
+            .collect();
+        Srgb8 { midpoints, start }
+    }
+
+    /// The code of `v`, which must lie in 0..=1.
+    fn code(&self, v: f64) -> u8 {
+        // `v * CELLS` truncated is at most CELLS, and v >= (j − 1) / CELLS even where
+        // the product rounded up to j.
+        let j = ((v * Self::CELLS as f64) as usize).min(Self::CELLS);
+        let mut c = self.start[j] as usize;
+        while c < 255 && self.midpoints[c] <= v {
+            c += 1;
+        }
+        c as u8
+    }
+}
+
 /// Encode an image as an sRGB PNG (with the `sRGB`, `gAMA`, `cHRM` chunks of PNG
 /// specification §11.3.2) or a baseline JFIF JPEG (ITU-T T.81), values encoded with
 /// the IEC 61966-2-1 curve; see the module notes.
@@ -550,32 +595,56 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     } else {
         255.0
     };
-    // 8-bit sRGB codes by lookup: code i covers linear values from the decoded
-    // midpoint below it, so `round(255 encode(v))` is the number of midpoints <= v
-    // (the same result without a power function per sample).
-    let midpoints: Vec<f64> = (0..255)
-        .map(|i| Transfer::Srgb.decode((i as f64 + 0.5) / 255.0))
-        .collect();
-    let quantise = |v: f32, colour: bool| -> u16 {
+    let srgb8 = Srgb8::new();
+    let clamp = |v: f32, colour: bool| -> f64 {
         let v = if colour { v as f64 * k } else { v as f64 };
-        let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-        if colour && max == 255.0 {
-            return midpoints.partition_point(|&t| t <= v) as u16;
+        if v.is_nan() {
+            0.0
+        } else {
+            v.clamp(0.0, 1.0)
         }
-        let e = if colour { Transfer::Srgb.encode(v) } else { v };
-        (e * max).round().clamp(0.0, max) as u16
     };
-    let mut samples = vec![0u16; w as usize * h as usize * c_out];
-    samples
-        .par_chunks_mut(c_out * 4096)
-        .zip(lin.data().par_chunks(c_in * 4096))
-        .for_each(|(dst, src)| {
-            for (d, s) in dst.chunks_exact_mut(c_out).zip(src.chunks_exact(c_in)) {
-                for (i, v) in d.iter_mut().enumerate() {
-                    *v = quantise(s[i], i < 3);
+    // Samples of `CHUNK` pixels per task, converted straight to the encoder's bytes.
+    const CHUNK: usize = 4096;
+    let n = w as usize * h as usize * c_out;
+    let bytes: Vec<u8> = if max == 255.0 {
+        let mut bytes = vec![0u8; n];
+        bytes
+            .par_chunks_mut(c_out * CHUNK)
+            .zip(lin.data().par_chunks(c_in * CHUNK))
+            .for_each(|(dst, src)| {
+                for (d, s) in dst.chunks_exact_mut(c_out).zip(src.chunks_exact(c_in)) {
+                    for (i, v) in d.iter_mut().enumerate() {
+                        let colour = i < 3;
+                        let x = clamp(s[i], colour);
+                        *v = if colour {
+                            srgb8.code(x)
+                        } else {
+                            (x * max).round() as u8
+                        };
+                    }
                 }
-            }
-        });
+            });
+        bytes
+    } else {
+        // The PNG encoder takes 16-bit samples in native byte order.
+        let mut bytes = vec![0u8; 2 * n];
+        bytes
+            .par_chunks_mut(2 * c_out * CHUNK)
+            .zip(lin.data().par_chunks(c_in * CHUNK))
+            .for_each(|(dst, src)| {
+                for (d, s) in dst.chunks_exact_mut(2 * c_out).zip(src.chunks_exact(c_in)) {
+                    for (i, v) in d.chunks_exact_mut(2).enumerate() {
+                        let colour = i < 3;
+                        let x = clamp(s[i], colour);
+                        let e = if colour { Transfer::Srgb.encode(x) } else { x };
+                        let q = (e * max).round().clamp(0.0, max) as u16;
+                        v.copy_from_slice(&q.to_ne_bytes());
+                    }
+                }
+            });
+        bytes
+    };
     let colour_type = |sixteen: bool| match (c_out, sixteen) {
         (1, false) => ColorType::L8,
         (3, false) => ColorType::Rgb8,
@@ -587,19 +656,12 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     match options.encoding {
         LdrEncoding::Jpeg => {
-            let bytes: Vec<u8> = samples.iter().map(|&v| v as u8).collect();
             JpegEncoder::new_with_quality(&mut out, options.quality)
                 .encode(&bytes, w, h, colour_type(false))
                 .map_err(|e| wrap(e, "writing JPEG"))?;
         }
         LdrEncoding::Png8 | LdrEncoding::Png16 => {
             let sixteen = options.encoding == LdrEncoding::Png16;
-            // The encoder takes 16-bit samples in native byte order.
-            let bytes: Vec<u8> = if sixteen {
-                samples.iter().flat_map(|v| v.to_ne_bytes()).collect()
-            } else {
-                samples.iter().map(|&v| v as u8).collect()
-            };
             let mut png = Vec::new();
             PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
                 .write_image(&bytes, w, h, colour_type(sixteen))
@@ -634,6 +696,27 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn eight_bit_table_equals_the_binary_search() {
+        let s = Srgb8::new();
+        let search = |v: f64| s.midpoints.partition_point(|&t| t <= v) as u8;
+        let mut probe: Vec<f64> = vec![0.0, 1.0, 1e-300, 1.0 - 1e-16];
+        for &m in &s.midpoints {
+            probe.extend([m, m.next_up(), m.next_down()]);
+        }
+        for i in 0..=200_000 {
+            probe.push(i as f64 / 200_000.0);
+            probe.push((i as f32 / 200_000.0) as f64);
+        }
+        for j in 0..=Srgb8::CELLS {
+            let e = j as f64 / Srgb8::CELLS as f64;
+            probe.extend([e, e.next_up(), e.next_down()]);
+        }
+        for v in probe.into_iter().filter(|v| (0.0..=1.0).contains(v)) {
+            assert_eq!(s.code(v), search(v), "{v:e}");
+        }
+    }
 
     #[test]
     fn eight_bit_lookup_equals_rounding_the_curve() {

@@ -208,8 +208,13 @@ impl Report {
 /// The input as RGB triples with unusable values (NaN, ±inf, negative) set to 0;
 /// borrowed when the picture is RGB and clean already.
 fn clean_rgb(img: &Image) -> std::borrow::Cow<'_, [f32]> {
-    let ok = |v: &f32| v.is_finite() && *v >= 0.0;
-    if img.channels() == Channels::Rgb && img.data().par_iter().all(ok) {
+    // Whole chunks folded without short-circuiting, so that the test vectorises (a
+    // per-value `all` stops at each value); the range excludes NaN, +inf and negatives.
+    let ok = |c: &[f32]| {
+        c.iter()
+            .fold(true, |a, &v| a & (0.0..=f32::MAX).contains(&v))
+    };
+    if img.channels() == Channels::Rgb && img.data().par_chunks(1 << 16).all(ok) {
         return std::borrow::Cow::Borrowed(img.data());
     }
     std::borrow::Cow::Owned(cleaned_copy(img))
