@@ -508,24 +508,25 @@ fn text_chunk(keyword: &str, text: &str) -> Option<Vec<u8>> {
 /// 8-bit sRGB codes of linear values in 0..=1, `round(255 · encode(v))`, by lookup:
 /// code i covers the linear values from the decoded midpoint below it, so the code is
 /// the number of midpoints <= v (the same result without a power function per
-/// sample). A table over `v` in steps of 1/[`Srgb8::CELLS`] gives a count that is at
-/// most a few midpoints short, and the walk up from it ends at the exact count, so
-/// the result equals a binary search over the midpoints without its unpredictable
-/// branches.
+/// sample). A table over `v` in steps of 1/[`Srgb8::CELLS`] gives the count at the
+/// cell below v's; the midpoints are further apart (over 3e-4) than those two cells
+/// are wide, so at most one more midpoint lies at or below v, and one branch-free
+/// comparison gives the exact count, equal to a binary search over the midpoints
+/// without its unpredictable branches.
 struct Srgb8 {
-    midpoints: [f64; 255],
+    /// The 255 midpoints, then +inf (the comparison past the last one is false).
+    midpoints: [f64; 256],
     /// `start[j]`: midpoints <= (j − 1) / CELLS, a lower bound for any v in cell j.
     start: Vec<u8>,
 }
 
 impl Srgb8 {
-    /// Table cells over 0..=1 (the midpoints are over 3e-4 apart, so at most three
-    /// lie in two cells).
-    const CELLS: usize = 4096;
+    /// Table cells over 0..=1.
+    const CELLS: usize = 8192;
 
     fn new() -> Srgb8 {
-        let mut midpoints = [0.0; 255];
-        for (i, m) in midpoints.iter_mut().enumerate() {
+        let mut midpoints = [f64::INFINITY; 256];
+        for (i, m) in midpoints.iter_mut().take(255).enumerate() {
             *m = Transfer::Srgb.decode((i as f64 + 0.5) / 255.0);
         }
         let start = (0..=Self::CELLS)
@@ -540,13 +541,10 @@ impl Srgb8 {
     /// The code of `v`, which must lie in 0..=1.
     fn code(&self, v: f64) -> u8 {
         // `v * CELLS` truncated is at most CELLS, and v >= (j − 1) / CELLS even where
-        // the product rounded up to j.
+        // the product rounded up to j; v < (j + 1) / CELLS.
         let j = ((v * Self::CELLS as f64) as usize).min(Self::CELLS);
-        let mut c = self.start[j] as usize;
-        while c < 255 && self.midpoints[c] <= v {
-            c += 1;
-        }
-        c as u8
+        let c = self.start[j] as usize;
+        (c + (self.midpoints[c] <= v) as usize) as u8
     }
 }
 
@@ -700,7 +698,10 @@ mod tests {
     #[test]
     fn eight_bit_table_equals_the_binary_search() {
         let s = Srgb8::new();
-        let search = |v: f64| s.midpoints.partition_point(|&t| t <= v) as u8;
+        let search = |v: f64| s.midpoints[..255].partition_point(|&t| t <= v) as u8;
+        // The premise of the single comparison.
+        let gap = s.midpoints[..255].windows(2).map(|m| m[1] - m[0]);
+        assert!(gap.fold(f64::INFINITY, f64::min) > 2.0 / Srgb8::CELLS as f64);
         let mut probe: Vec<f64> = vec![0.0, 1.0, 1e-300, 1.0 - 1e-16];
         for &m in &s.midpoints {
             probe.extend([m, m.next_up(), m.next_down()]);
