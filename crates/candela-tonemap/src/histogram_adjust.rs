@@ -325,17 +325,20 @@ pub fn histogram_adjust_calibrated(
             1.0
         }
     };
+    // pcond's random pixels (Radiance constants), drawn once for each histogram.
+    let n_points = fw * fh * 16;
+    let draw_points = opts.constants.pcond_compatible;
     let mut rng = Drand48::default();
-    let mut hist_of = |fov: &FovealImage| {
-        let lw: Vec<f64> = fov.data.iter().map(|&c| lum(c)).collect();
-        let points = if opts.constants.pcond_compatible {
-            point_samples::draw(&rgb, w, h, fw * fh * 16, &mut rng, lum)
-        } else {
-            Vec::new()
-        };
-        (Histogram::with_point_samples(&lw, weight, &points), lw)
+    let first_points = if draw_points {
+        point_samples::draw(&rgb, w, h, n_points, &mut rng, lum)
+    } else {
+        Vec::new()
     };
-    let (mut hist, mut lw) = hist_of(&fov);
+    let hist_of = |fov: &FovealImage, points: &[f32]| {
+        let lw: Vec<f64> = fov.data.iter().map(|&c| lum(c)).collect();
+        (Histogram::with_point_samples(&lw, weight, points), lw)
+    };
+    let (mut hist, mut lw) = hist_of(&fov, &first_points);
     lap("foveal image and histogram", &mut timings);
 
     let mut applied = *opts;
@@ -388,9 +391,20 @@ pub fn histogram_adjust_calibrated(
     };
     let share = opts.constants.veil_share;
     let veil_img = if applied.veil {
-        let v = veil::compute(&fov, &dirs, share);
+        // The second draw is a serial walk over the picture that depends only on the
+        // picture and the generator's state, so it runs on a thread of its own while
+        // the veil is summed (the same pixels, in the same order, as drawn after it).
+        let (v, points) = std::thread::scope(|scope| {
+            let second = draw_points
+                .then(|| scope.spawn(|| point_samples::draw(&rgb, w, h, n_points, &mut rng, lum)));
+            let v = veil::compute(&fov, &dirs, share);
+            let points = second
+                .map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .unwrap_or_default();
+            (v, points)
+        });
         veil::add_to_samples(&mut fov, &v, share);
-        (hist, lw) = hist_of(&fov);
+        (hist, lw) = hist_of(&fov, &points);
         Some(v)
     } else {
         None
