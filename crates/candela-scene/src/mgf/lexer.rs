@@ -335,64 +335,170 @@ pub fn fmt_exact(x: f64) -> String {
 
 /// `%.12g`, the parser library's `FLTFMT`, used for the numbers of reduced entities.
 pub fn fmt_g12(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return if x.is_finite() {
-            "0".into()
-        } else {
-            format!("{x}")
-        };
+    let mut out = String::with_capacity(24);
+    push_g12(&mut out, x);
+    out
+}
+
+/// A fixed buffer for one formatted number (no allocation).
+struct NumberText {
+    bytes: [u8; 40],
+    len: usize,
+}
+
+impl std::fmt::Write for NumberText {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        let end = self.len + s.len();
+        if end > self.bytes.len() {
+            return Err(std::fmt::Error);
+        }
+        self.bytes[self.len..end].copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
     }
-    // one exact formatting to 12 significant digits, then the `%g` layout by hand
-    let sci = format!("{:.11e}", x);
-    let (mant, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
-    let exp: i32 = exp.parse().unwrap_or(0);
-    let (neg, mant) = match mant.strip_prefix('-') {
-        Some(m) => (true, m),
-        None => (false, mant),
+}
+
+/// Appends `%.12g` of `x` to `out` (see [`fmt_g12`]): one exact formatting to 12
+/// significant digits into a stack buffer, then the `%g` layout by hand.
+pub fn push_g12(out: &mut String, x: f64) {
+    use std::fmt::Write;
+    if x == 0.0 || !x.is_finite() {
+        if x.is_finite() {
+            out.push('0');
+        } else {
+            let _ = write!(out, "{x}");
+        }
+        return;
+    }
+    let mut sci = NumberText {
+        bytes: [0; 40],
+        len: 0,
     };
-    let mut out = String::with_capacity(20);
-    if neg {
+    if write!(sci, "{:.11e}", x.abs()).is_err() {
+        // Cannot happen (at most 18 bytes); the general path keeps it exact anyway.
+        let _ = write!(out, "{x:e}");
+        return;
+    }
+    let text = &sci.bytes[..sci.len];
+    // "d.ddddddddddde[-]x": 12 digits, then the exponent.
+    let e_at = text.iter().position(|&b| b == b'e').unwrap_or(text.len());
+    // The mantissa is one digit, the point, eleven digits.
+    let mut digits = [b'0'; 12];
+    if e_at == 13 {
+        digits[0] = text[0];
+        digits[1..].copy_from_slice(&text[2..13]);
+    }
+    let exp: i32 = std::str::from_utf8(&text[(e_at + 1).min(text.len())..])
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(0);
+    // Significant digits without trailing zeros (at least one).
+    let sig = digits.iter().rposition(|&b| b != b'0').map_or(1, |k| k + 1);
+    // ASCII digits, so the conversion cannot fail.
+    let push_digits =
+        |out: &mut String, d: &[u8]| out.push_str(std::str::from_utf8(d).unwrap_or(""));
+    if x < 0.0 {
         out.push('-');
     }
     if !(-5..12).contains(&exp) {
-        out.push_str(trim_zeros(mant));
+        out.push(digits[0] as char);
+        if sig > 1 {
+            out.push('.');
+            push_digits(out, &digits[1..sig]);
+        }
         out.push('e');
         out.push(if exp < 0 { '-' } else { '+' });
         if exp.abs() < 10 {
             out.push('0');
         }
-        out.push_str(&exp.abs().to_string());
-        return out;
-    }
-    let digits: Vec<u8> = mant.bytes().filter(|b| b.is_ascii_digit()).collect();
-    let mut body = String::with_capacity(24);
-    if exp >= 0 {
-        let e = exp as usize;
-        body.push_str(std::str::from_utf8(&digits[..=e]).unwrap_or("0"));
-        body.push('.');
-        body.push_str(std::str::from_utf8(&digits[e + 1..]).unwrap_or(""));
-    } else {
-        body.push_str("0.");
-        for _ in 0..(-exp - 1) {
-            body.push('0');
+        let _ = write!(out, "{}", exp.abs());
+    } else if exp >= 0 {
+        let int_len = exp as usize + 1;
+        push_digits(out, &digits[..int_len]);
+        if sig > int_len {
+            out.push('.');
+            push_digits(out, &digits[int_len..sig]);
         }
-        body.push_str(std::str::from_utf8(&digits).unwrap_or(""));
-    }
-    out.push_str(trim_zeros(&body));
-    out
-}
-
-fn trim_zeros(s: &str) -> &str {
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.')
     } else {
-        s
+        out.push_str("0.");
+        for _ in 0..(-exp - 1) {
+            out.push('0');
+        }
+        push_digits(out, &digits[..sig]);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The straightforward `%.12g` (format, split, rebuild) the fast writer replaced.
+    fn reference_g12(x: f64) -> String {
+        if x == 0.0 || !x.is_finite() {
+            return if x.is_finite() {
+                "0".into()
+            } else {
+                format!("{x}")
+            };
+        }
+        // one exact formatting to 12 significant digits, then the `%g` layout by hand
+        let sci = format!("{:.11e}", x);
+        let (mant, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
+        let exp: i32 = exp.parse().unwrap_or(0);
+        let (neg, mant) = match mant.strip_prefix('-') {
+            Some(m) => (true, m),
+            None => (false, mant),
+        };
+        let mut out = String::with_capacity(20);
+        if neg {
+            out.push('-');
+        }
+        if !(-5..12).contains(&exp) {
+            out.push_str(trim_zeros(mant));
+            out.push('e');
+            out.push(if exp < 0 { '-' } else { '+' });
+            if exp.abs() < 10 {
+                out.push('0');
+            }
+            out.push_str(&exp.abs().to_string());
+            return out;
+        }
+        let digits: Vec<u8> = mant.bytes().filter(|b| b.is_ascii_digit()).collect();
+        let mut body = String::with_capacity(24);
+        if exp >= 0 {
+            let e = exp as usize;
+            body.push_str(std::str::from_utf8(&digits[..=e]).unwrap_or("0"));
+            body.push('.');
+            body.push_str(std::str::from_utf8(&digits[e + 1..]).unwrap_or(""));
+        } else {
+            body.push_str("0.");
+            for _ in 0..(-exp - 1) {
+                body.push('0');
+            }
+            body.push_str(std::str::from_utf8(&digits).unwrap_or(""));
+        }
+        out.push_str(trim_zeros(&body));
+        out
+    }
+
+    fn trim_zeros(s: &str) -> &str {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            s
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn g12_equals_the_reference_layout(bits in proptest::num::u64::ANY, k in -40i32..40, m in 0.0f64..10.0) {
+            let x = f64::from_bits(bits);
+            proptest::prop_assert_eq!(fmt_g12(x), reference_g12(x));
+            let y = m * 10f64.powi(k);
+            proptest::prop_assert_eq!(fmt_g12(y), reference_g12(y));
+            proptest::prop_assert_eq!(fmt_g12(-y), reference_g12(-y));
+        }
+    }
     use std::io::Cursor;
 
     fn reader(s: &str) -> LineReader {
