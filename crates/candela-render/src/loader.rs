@@ -66,6 +66,11 @@ struct Collector {
     prototype_of: HashMap<(PathBuf, String), (u32, State)>,
     /// Placements: prototype and object-to-world transform.
     placed: Vec<(u32, Xform)>,
+    /// For a prototype being read: the contexts it was entered with, and whether one
+    /// of its faces used a vertex defined before it (then its geometry depends on more
+    /// than the file and the entry material, and it is not reused).
+    entry: Option<Box<State>>,
+    outer_vertices: bool,
 }
 
 /// An included file as read once in its own frame (materials index the including
@@ -148,6 +153,11 @@ impl Collector {
         let mut normals = Vec::with_capacity(args.len() - 1);
         for name in &args[1..] {
             let v = st.vertex(name).ok_or(ErrorKind::Undefined)?;
+            if let Some(entry) = &self.entry {
+                if entry.vertex(name).is_some_and(|e| e.clock == v.clock) {
+                    self.outer_vertices = true;
+                }
+            }
             let p = x.point(v.p);
             if !finite3(p) {
                 return Err(MgfError::with_text(
@@ -288,13 +298,15 @@ impl Collector {
                     *k
                 }
                 None => {
-                    let (k, after) =
+                    let (k, after, reusable) =
                         self.read_prototype(&state, &path)
                             .map_err(|inner| MgfError {
                                 inner: Some(Box::new(inner)),
                                 ..MgfError::with_text(ErrorKind::Include, args[1])
                             })?;
-                    self.prototype_of.insert(key, (k, after.clone()));
+                    if reusable {
+                        self.prototype_of.insert(key, (k, after.clone()));
+                    }
                     state = after;
                     k
                 }
@@ -305,15 +317,17 @@ impl Collector {
     }
 
     /// Reads `path` in the contexts of `st` (without its transforms) as a new prototype;
-    /// returns it and the contexts the file leaves.
+    /// returns it, the contexts the file leaves and whether the prototype may be reused
+    /// for another include of the file in the same material and colour.
     fn read_prototype(
         &mut self,
         st: &State,
         path: &Path,
-    ) -> std::result::Result<(u32, State), MgfError> {
+    ) -> std::result::Result<(u32, State, bool), MgfError> {
         let child = Collector {
             embedded: self.embedded.clone(),
             nqcdivs: self.nqcdivs,
+            entry: Some(Box::new(st.clone())),
             ..Collector::default()
         };
         let mut parser = Parser::new(child);
@@ -326,6 +340,7 @@ impl Collector {
         parser.load(path)?;
         let after = parser.state;
         let c = parser.handler;
+        let reusable = !c.outer_vertices;
         self.warnings.extend(c.warnings);
         // The child's materials join this list.
         let base = self.materials.len() as u32;
@@ -349,7 +364,7 @@ impl Collector {
             degenerate: c.degenerate,
         };
         self.prototypes.push(proto);
-        Ok((self.prototypes.len() as u32 - 1, after))
+        Ok((self.prototypes.len() as u32 - 1, after, reusable))
     }
 }
 

@@ -139,6 +139,36 @@ fn instanced_includes_are_hit_like_expanded_ones() {
 }
 
 #[test]
+fn includes_using_outer_vertices_are_not_reused() {
+    let dir = scene_dir("outer");
+    // The part's face uses vertex `o`, defined by the including file and moved between
+    // the two includes: each include must see its own `o`.
+    std::fs::write(
+        dir.join("parts/tri.mgf"),
+        "v a =\n p 0 0 0\nv b =\n p 1 0 0\nf a b o\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("room.mgf"),
+        "m grey =\n c\n rd .5\nv o =\n p 0 1 0\ni parts/tri.mgf\n\
+         v o =\n p 0 3 0\ni parts/tri.mgf -t 5 0 0\n",
+    )
+    .unwrap();
+    let inst = load(&dir, false);
+    let flat = load(&dir, true);
+    assert_eq!(inst.prototypes.len(), 2);
+    for x in [0.2f32, 5.2] {
+        for y in [0.5f32, 2.0] {
+            let ray = Ray::new(v3(x, y, 1.0), v3(0.0, 0.0, -1.0));
+            let a = inst.intersect(&ray, f32::INFINITY).map(|h| h.t);
+            let b = flat.intersect(&ray, f32::INFINITY).map(|h| h.t);
+            assert_eq!(a, b, "at {x} {y}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn includes_that_emit_or_transmit_are_expanded() {
     let dir = scene_dir("lights");
     let lamp = "m glow =\n ed 100\nv a =\n p 0 0 0\nv b =\n p .2 0 0\nv c =\n p .2 .2 0\n\
