@@ -475,7 +475,7 @@ pub fn histogram_adjust_calibrated(
 
     lap("mapping and acuity set-up", &mut timings);
     let veil_columns = veil_img.as_ref().map(|v| veil::row_positions(w, v));
-    let mut out = vec![0.0f32; w * h * 3];
+    let mut out = candela_image::image::pixel_buffer(w * h * 3);
     out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
         match &acuity {
             Some((amap, pyr)) => {
