@@ -286,12 +286,10 @@ impl Collector {
         };
         // Array elements are read one after another, each in the contexts the one
         // before left (as the parser would expand them).
+        let file = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
         let mut state = st.clone();
         for x in placements(st.transform(), spec.as_ref()) {
-            let key = (
-                std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone()),
-                context_key(&state),
-            );
+            let key = (file.clone(), context_key(&state));
             let proto = match self.prototype_of.get(&key) {
                 Some((k, after)) => {
                     state = after.clone();
