@@ -6,11 +6,17 @@ use std::time::Duration;
 use anyhow::{bail, Context, Result};
 use candela_color::{RgbSpace, Transfer};
 use candela_image::io::{self, Format, WriteSpec};
-use candela_image::Colorimetry;
+use candela_image::ldr::{Codes8, Srgb8};
+use candela_image::{Channels, Colorimetry, Image};
 use candela_tonemap::calibration::MacbethCalibration;
-use candela_tonemap::{histogram_adjust_calibrated, Constants, Display, DisplayRange, Options};
+use candela_tonemap::histogram_adjust;
+use candela_tonemap::pixel_pass::RowScratch;
+use candela_tonemap::{
+    histogram_adjust_calibrated, Constants, Display, DisplayRange, Options, Report,
+};
 use clap::{ArgAction, Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 
 /// The tone-mapping operators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -321,6 +327,45 @@ fn spinner(message: &str) -> ProgressBar {
     bar
 }
 
+/// A tone-mapped result: display values, or 8-bit codes made from them directly.
+enum Mapped {
+    Picture(Image),
+    Codes(Codes8),
+}
+
+/// Histogram adjustment to 8-bit sRGB codes: each row is mapped into a per-thread float
+/// row and encoded from there.
+fn histogram_codes(
+    input: &Image,
+    opts: &Options,
+    display: &Display,
+    calibration: Option<&MacbethCalibration>,
+) -> candela_tonemap::Result<(Codes8, Report)> {
+    let (mapper, mut report) = histogram_adjust::prepare(input, opts, display, calibration)?;
+    let clock = std::time::Instant::now();
+    let w = mapper.width();
+    let srgb8 = Srgb8::new();
+    let mut data = vec![0u8; w * mapper.height() * 3];
+    data.par_chunks_mut(w * 3).enumerate().for_each_init(
+        || (vec![0f32; w * 3], RowScratch::default()),
+        |(row, scratch), (y, codes)| {
+            mapper.map_row(y, row, scratch);
+            srgb8.encode_row(row, codes);
+        },
+    );
+    report
+        .timings
+        .push(("pixels and codes", clock.elapsed().as_secs_f64()));
+    let codes = Codes8 {
+        width: input.width(),
+        height: input.height(),
+        channels: Channels::Rgb,
+        data,
+        header: input.header.clone(),
+    };
+    Ok((codes, report))
+}
+
 /// Run `candela tonemap`.
 pub fn run(args: TonemapArgs) -> Result<()> {
     let display = display_of(&args)?;
@@ -359,10 +404,23 @@ pub fn run(args: TonemapArgs) -> Result<()> {
         input.height(),
         args.op
     ));
-    let (mut out, report, line) = match args.op {
+    // 8-bit sRGB output of histogram adjustment goes from each mapped row straight to
+    // its codes, without a float picture in between.
+    let codes_direct = ldr
+        && args.op == Operator::Histogram
+        && !spec.auto_exposure
+        && matches!(spec.compression.as_deref(), None | Some("8"))
+        && display.transfer == Transfer::Srgb
+        && display.colorimetry.approx_eq(&Colorimetry::srgb());
+    let (out, report, line) = match args.op {
+        Operator::Histogram if codes_direct => {
+            histogram_codes(&input, &opts, &display, calibration.as_ref())
+                .map(|(c, r)| (Mapped::Codes(c), Some(r), None))
+                .with_context(|| format!("cannot tone-map {}", args.input.display()))?
+        }
         Operator::Histogram => {
             histogram_adjust_calibrated(&input, &opts, &display, calibration.as_ref())
-                .map(|(o, r)| (o, Some(r), None))
+                .map(|(o, r)| (Mapped::Picture(o), Some(r), None))
                 .with_context(|| format!("cannot tone-map {}", args.input.display()))?
         }
         op => {
@@ -374,7 +432,7 @@ pub fn run(args: TonemapArgs) -> Result<()> {
             }
             let (o, line) = classic(op, &input, &args.classic, &display)
                 .with_context(|| format!("cannot tone-map {}", args.input.display()))?;
-            (o, None, Some(line))
+            (Mapped::Picture(o), None, Some(line))
         }
     };
     let t_map = t0.elapsed() - t_read;
@@ -397,12 +455,20 @@ pub fn run(args: TonemapArgs) -> Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     let argv: Vec<String> = std::env::args().collect();
-    out.header.push(argv.join(" "));
-    if ldr {
-        candela_tonemap::display::prepare_for_srgb_writer(&mut out, display.transfer);
-    }
-    io::write(&args.output, &out, &spec)
-        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    let written = match out {
+        Mapped::Codes(mut codes) => {
+            codes.header.push(argv.join(" "));
+            io::write_codes(&args.output, &codes, &spec)
+        }
+        Mapped::Picture(mut out) => {
+            out.header.push(argv.join(" "));
+            if ldr {
+                candela_tonemap::display::prepare_for_srgb_writer(&mut out, display.transfer);
+            }
+            io::write(&args.output, &out, &spec)
+        }
+    };
+    written.with_context(|| format!("cannot write {}", args.output.display()))?;
     if args.verbose {
         let t_write = t0.elapsed() - t_read - t_map;
         eprintln!(
@@ -418,6 +484,46 @@ pub fn run(args: TonemapArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn direct_codes_equal_the_float_picture_written_as_png() {
+        // A window scene with a glare source and a mesopic corner, so that veil and
+        // colour loss both act, in every switch set.
+        let (w, h) = (173u32, 91u32);
+        let data: Vec<f32> = (0..w * h)
+            .flat_map(|i| {
+                let (x, y) = (i % w, i / w);
+                let l = if x > 120 && y < 40 {
+                    40.0 + x as f32
+                } else if x < 40 {
+                    0.002 * (1 + y % 7) as f32
+                } else {
+                    0.05 + 0.01 * ((x * 7 + y * 13) % 30) as f32
+                };
+                [l, l * 0.8, l * 0.6]
+            })
+            .collect();
+        let mut img = Image::from_data(w, h, Channels::Rgb, data).unwrap();
+        img.header.push("test picture".into());
+        let display = Display::default();
+        let mut sets = vec![Options::default(), Options::human()];
+        sets.push(Options {
+            constants: Constants::RADIANCE,
+            ..Options::human()
+        });
+        sets.push(Options {
+            linear: true,
+            ..Options::default()
+        });
+        for opts in sets {
+            let (codes, _) = histogram_codes(&img, &opts, &display, None).unwrap();
+            let (picture, _) = histogram_adjust_calibrated(&img, &opts, &display, None).unwrap();
+            let options = candela_image::ldr::WriteOptions::default();
+            let via_floats = candela_image::ldr::encode(&picture, &options).unwrap();
+            let direct = candela_image::ldr::encode_codes(&codes, &options).unwrap();
+            assert!(direct == via_floats, "{opts:?}");
+        }
+    }
 
     #[test]
     fn exposure_syntax_is_pconds() {

@@ -355,30 +355,7 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
                 },
             )
         }
-        Format::Png | Format::Jpeg => {
-            let encoding = match (spec.format, comp) {
-                (Format::Jpeg, None) => ldr::LdrEncoding::Jpeg,
-                (Format::Png, None | Some("8")) => ldr::LdrEncoding::Png8,
-                (Format::Png, Some("16")) => ldr::LdrEncoding::Png16,
-                (_, Some(other)) => {
-                    return Err(bad_compression(
-                        spec.format,
-                        other,
-                        "8 or 16 for PNG, none for JPEG",
-                    ))
-                }
-                _ => unreachable!("only PNG and JPEG reach here"),
-            };
-            let mut options = ldr::WriteOptions {
-                encoding,
-                auto_exposure: spec.auto_exposure,
-                ..Default::default()
-            };
-            if let Some(q) = spec.quality {
-                options.quality = q;
-            }
-            ldr::encode(img, &options)
-        }
+        Format::Png | Format::Jpeg => ldr::encode(img, &ldr_options(spec)?),
     }
 }
 
@@ -424,6 +401,50 @@ pub fn write_bytes(target: &Path, bytes: &[u8]) -> Result<()> {
         let _ = std::fs::remove_file(&temp);
         ImageError::io(&e).in_file(target)
     })
+}
+
+/// The LDR writer's options for a PNG or JPEG spec.
+fn ldr_options(spec: &WriteSpec) -> Result<ldr::WriteOptions> {
+    let comp = spec.compression.as_deref().map(str::to_ascii_lowercase);
+    let comp = comp.as_deref();
+    let encoding = match (spec.format, comp) {
+        (Format::Jpeg, None) => ldr::LdrEncoding::Jpeg,
+        (Format::Png, None | Some("8")) => ldr::LdrEncoding::Png8,
+        (Format::Png, Some("16")) => ldr::LdrEncoding::Png16,
+        (format @ (Format::Png | Format::Jpeg), Some(other)) => {
+            return Err(bad_compression(
+                format,
+                other,
+                "8 or 16 for PNG, none for JPEG",
+            ))
+        }
+        (format, _) => {
+            return Err(ImageError::new(
+                ErrorKind::Unsupported,
+                format!(
+                    "{} is not an 8-bit display format (use PNG or JPEG)",
+                    format.name()
+                ),
+                Position::None,
+            ))
+        }
+    };
+    let mut options = ldr::WriteOptions {
+        encoding,
+        auto_exposure: spec.auto_exposure,
+        ..Default::default()
+    };
+    if let Some(q) = spec.quality {
+        options.quality = q;
+    }
+    Ok(options)
+}
+
+/// Write 8-bit sRGB codes as the PNG or JPEG `spec` names (8-bit PNG only; auto exposure
+/// does not apply to codes), atomically as [`write`].
+pub fn write_codes(target: &Path, codes: &ldr::Codes8, spec: &WriteSpec) -> Result<()> {
+    let bytes = ldr::encode_codes(codes, &ldr_options(spec)?).map_err(|e| e.in_file(target))?;
+    write_bytes(target, &bytes)
 }
 
 /// Encode and write an image.

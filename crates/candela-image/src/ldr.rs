@@ -513,39 +513,107 @@ fn text_chunk(keyword: &str, text: &str) -> Option<Vec<u8>> {
 /// are wide, so at most one more midpoint lies at or below v, and one branch-free
 /// comparison gives the exact count, equal to a binary search over the midpoints
 /// without its unpredictable branches.
-struct Srgb8 {
+pub struct Srgb8 {
     /// The 255 midpoints, then +inf (the comparison past the last one is false).
     midpoints: [f64; 256],
+    /// The least f32 at or above each midpoint: for an f32 `v`, `midpoints[c] <= v`
+    /// exactly when `midpoints_f32[c] <= v`.
+    midpoints_f32: [f32; 256],
     /// `start[j]`: midpoints <= (j − 1) / CELLS, a lower bound for any v in cell j.
-    start: Vec<u8>,
+    start: Box<[u8; Srgb8::CELLS + 1]>,
 }
 
 impl Srgb8 {
     /// Table cells over 0..=1.
     const CELLS: usize = 8192;
 
-    fn new() -> Srgb8 {
+    /// Build the table (8 193 cells; microseconds).
+    pub fn new() -> Srgb8 {
         let mut midpoints = [f64::INFINITY; 256];
         for (i, m) in midpoints.iter_mut().take(255).enumerate() {
             *m = Transfer::Srgb.decode((i as f64 + 0.5) / 255.0);
         }
-        let start = (0..=Self::CELLS)
-            .map(|j| {
-                let lower = (j as f64 - 1.0) / Self::CELLS as f64;
-                midpoints.partition_point(|&t| t <= lower) as u8
-            })
-            .collect();
-        Srgb8 { midpoints, start }
+        let mut start = Box::new([0u8; Self::CELLS + 1]);
+        for (j, s) in start.iter_mut().enumerate() {
+            let lower = (j as f64 - 1.0) / Self::CELLS as f64;
+            *s = midpoints.partition_point(|&t| t <= lower) as u8;
+        }
+        let midpoints_f32 = midpoints.map(|m| {
+            let f = m as f32;
+            if (f as f64) < m {
+                f.next_up()
+            } else {
+                f
+            }
+        });
+        Srgb8 {
+            midpoints,
+            midpoints_f32,
+            start,
+        }
     }
 
     /// The code of `v`, which must lie in 0..=1.
-    fn code(&self, v: f64) -> u8 {
+    pub fn code(&self, v: f64) -> u8 {
         // `v * CELLS` truncated is at most CELLS, and v >= (j − 1) / CELLS even where
         // the product rounded up to j; v < (j + 1) / CELLS.
         let j = ((v * Self::CELLS as f64) as usize).min(Self::CELLS);
         let c = self.start[j] as usize;
         (c + (self.midpoints[c] <= v) as usize) as u8
     }
+
+    /// Codes of linear values, clamped to 0..=1 first (NaN gives 0): the same codes as
+    /// [`encode`] writes for an sRGB picture at exposure 1.
+    pub fn encode_row(&self, linear: &[f32], codes: &mut [u8]) {
+        srgb8_row(self, linear, codes)
+    }
+}
+
+crate::cpu_dispatch! {
+    /// [`Srgb8::encode_row`]: the same count as [`Srgb8::code`] in f32 (v · CELLS is
+    /// exact in either precision, and the f32 midpoints compare with an f32 as the f64
+    /// ones do). The cells come from a loop that vectorises; the reads follow in a
+    /// second one.
+    fn srgb8_row(table: &Srgb8, linear: &[f32], codes: &mut [u8]) {
+        const CHUNK: usize = 64;
+        for (codes, linear) in codes.chunks_mut(CHUNK).zip(linear.chunks(CHUNK)) {
+            let mut v = [0f32; CHUNK];
+            let mut cell = [0i32; CHUNK];
+            for ((v, cell), &x) in v.iter_mut().zip(cell.iter_mut()).zip(linear) {
+                // `max` takes 0 for NaN (`clamp` would keep it); the cell is in 0..=CELLS.
+                #[allow(clippy::manual_clamp)]
+                let clamped = x.max(0.0).min(1.0);
+                *v = clamped;
+                *cell = (*v * Srgb8::CELLS as f32) as i32;
+            }
+            for ((c, &v), &cell) in codes.iter_mut().zip(&v).zip(&cell) {
+                let k = table.start[(cell as usize).min(Srgb8::CELLS)];
+                *c = k + (table.midpoints_f32[k as usize] <= v) as u8;
+            }
+        }
+    }
+}
+
+impl Default for Srgb8 {
+    fn default() -> Self {
+        Srgb8::new()
+    }
+}
+
+/// An 8-bit picture already encoded with the sRGB curve (interleaved, top row first),
+/// for writing as PNG or JPEG without a float picture in between.
+#[derive(Debug, Clone)]
+pub struct Codes8 {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Channels: grey, RGB or RGBA (alpha is linear coverage, as 8-bit).
+    pub channels: Channels,
+    /// `width · height · channels` codes.
+    pub data: Vec<u8>,
+    /// Header lines, written as a PNG `Comment` (as [`encode`] does).
+    pub header: Vec<String>,
 }
 
 /// Encode an image as an sRGB PNG (with the `sRGB`, `gAMA`, `cHRM` chunks of PNG
@@ -559,21 +627,7 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
             options.exposure
         )));
     }
-    if options.encoding == LdrEncoding::Jpeg {
-        if !(1..=100).contains(&options.quality) {
-            return Err(bad(format!(
-                "JPEG quality {} is outside 1..100",
-                options.quality
-            )));
-        }
-        if img.width() > 65535 || img.height() > 65535 {
-            return Err(bad(format!(
-                "{} x {} is larger than JPEG's 65535 x 65535",
-                img.width(),
-                img.height()
-            )));
-        }
-    }
+    check_jpeg(img.width(), img.height(), options)?;
     let lin = in_srgb(img)?;
     let k = options.exposure
         * if options.auto_exposure {
@@ -643,6 +697,73 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
             });
         bytes
     };
+    let sixteen = max != 255.0;
+    container(w, h, c_out, sixteen, &bytes, &img.header, options)
+}
+
+/// Encode 8-bit sRGB codes as PNG or JPEG (`options.encoding` must not be 16-bit PNG;
+/// exposure and auto exposure do not apply to codes).
+pub fn encode_codes(codes: &Codes8, options: &WriteOptions) -> Result<Vec<u8>> {
+    let bad = |m: String| ImageError::new(ErrorKind::CannotEncode, m, Position::None);
+    if options.encoding == LdrEncoding::Png16 {
+        return Err(bad("8-bit codes cannot be written as a 16-bit PNG".into()));
+    }
+    let c = codes.channels.count();
+    let n = codes.width as usize * codes.height as usize * c;
+    if codes.data.len() != n {
+        return Err(bad(format!(
+            "{} codes for a {} x {} picture of {c} channels",
+            codes.data.len(),
+            codes.width,
+            codes.height
+        )));
+    }
+    if codes.channels == Channels::Rgba && options.encoding == LdrEncoding::Jpeg {
+        return Err(bad("JPEG has no alpha channel".into()));
+    }
+    check_jpeg(codes.width, codes.height, options)?;
+    container(
+        codes.width,
+        codes.height,
+        c,
+        false,
+        &codes.data,
+        &codes.header,
+        options,
+    )
+}
+
+/// JPEG's limits on quality and size.
+fn check_jpeg(w: u32, h: u32, options: &WriteOptions) -> Result<()> {
+    let bad = |m: String| ImageError::new(ErrorKind::CannotEncode, m, Position::None);
+    if options.encoding == LdrEncoding::Jpeg {
+        if !(1..=100).contains(&options.quality) {
+            return Err(bad(format!(
+                "JPEG quality {} is outside 1..100",
+                options.quality
+            )));
+        }
+        if w > 65535 || h > 65535 {
+            return Err(bad(format!(
+                "{} x {} is larger than JPEG's 65535 x 65535",
+                w, h
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The PNG or JPEG stream of encoder-ready samples (`c_out` channels, 16-bit samples in
+/// native byte order when `sixteen`).
+fn container(
+    w: u32,
+    h: u32,
+    c_out: usize,
+    sixteen: bool,
+    bytes: &[u8],
+    header: &[String],
+    options: &WriteOptions,
+) -> Result<Vec<u8>> {
     let colour_type = |sixteen: bool| match (c_out, sixteen) {
         (1, false) => ColorType::L8,
         (3, false) => ColorType::Rgb8,
@@ -655,14 +776,13 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
     match options.encoding {
         LdrEncoding::Jpeg => {
             JpegEncoder::new_with_quality(&mut out, options.quality)
-                .encode(&bytes, w, h, colour_type(false))
+                .encode(bytes, w, h, colour_type(false))
                 .map_err(|e| wrap(e, "writing JPEG"))?;
         }
         LdrEncoding::Png8 | LdrEncoding::Png16 => {
-            let sixteen = options.encoding == LdrEncoding::Png16;
             let mut png = Vec::new();
             PngEncoder::new_with_quality(&mut png, CompressionType::Fast, FilterType::Adaptive)
-                .write_image(&bytes, w, h, colour_type(sixteen))
+                .write_image(bytes, w, h, colour_type(sixteen))
                 .map_err(|e| wrap(e, "writing PNG"))?;
             // Colour and text chunks right after IHDR (8 + 25 bytes).
             let ihdr_end = PNG_SIGNATURE.len() + 25;
@@ -677,8 +797,7 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
             if !options.software.is_empty() {
                 out.extend(text_chunk("Software", &options.software).unwrap_or_default());
             }
-            let comments: Vec<&str> = img
-                .header
+            let comments: Vec<&str> = header
                 .iter()
                 .map(|l| l.as_str())
                 .filter(|l| !l.is_empty() && !l.contains('\n'))
@@ -716,6 +835,27 @@ mod tests {
         }
         for v in probe.into_iter().filter(|v| (0.0..=1.0).contains(v)) {
             assert_eq!(s.code(v), search(v), "{v:e}");
+        }
+    }
+
+    #[test]
+    fn row_codes_equal_the_single_codes() {
+        let s = Srgb8::new();
+        let mut probe: Vec<f32> = vec![f32::NAN, -1.0, 0.0, 1.0, 2.0, f32::INFINITY, 1e-40];
+        for &m in &s.midpoints[..255] {
+            let f = m as f32;
+            probe.extend([f, f.next_up(), f.next_down()]);
+        }
+        probe.extend((0..=100_000).map(|i| i as f32 / 100_000.0));
+        let mut codes = vec![0u8; probe.len()];
+        s.encode_row(&probe, &mut codes);
+        for (&v, &c) in probe.iter().zip(&codes) {
+            let want = if v.is_nan() {
+                0.0
+            } else {
+                (v as f64).clamp(0.0, 1.0)
+            };
+            assert_eq!(c, s.code(want), "{v:e}");
         }
     }
 

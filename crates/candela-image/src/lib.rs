@@ -3,6 +3,7 @@
 //! seed's "Image Representation" notes.
 
 pub mod compare;
+mod dispatch;
 pub mod error;
 pub mod image;
 pub mod io;

@@ -13,11 +13,12 @@ use rayon::prelude::*;
 
 use crate::acuity::{AcuityMap, Pyramid};
 use crate::calibration::MacbethCalibration;
-use crate::display::{clip_to_gamut, white_balanced_matrix, Display};
+use crate::display::{white_balanced_matrix, Display};
 use crate::error::{Result, TonemapError};
 use crate::foveal::{self, FovealImage};
 use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS};
 use crate::mesopic::{ColourLoss, ScotopicModel};
+use crate::pixel_pass::{Output, RowMapper, RowScratch, Scale, Veil};
 use crate::point_samples::{self, Drand48};
 use crate::veil;
 use crate::vision;
@@ -261,6 +262,38 @@ pub fn histogram_adjust_calibrated(
     display: &Display,
     calibration: Option<&MacbethCalibration>,
 ) -> Result<(Image, Report)> {
+    let (mapper, mut report) = prepare(img, opts, display, calibration)?;
+    let clock = std::time::Instant::now();
+    let (w, h) = (mapper.width(), mapper.height());
+    let mut out = candela_image::image::pixel_buffer(w * h * 3);
+    out.par_chunks_mut(w * 3)
+        .enumerate()
+        .for_each_init(RowScratch::default, |scratch, (y, row)| {
+            mapper.map_row(y, row, scratch)
+        });
+    report
+        .timings
+        .push(("pixels", clock.elapsed().as_secs_f64()));
+    let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
+    result.colorimetry = display.colorimetry;
+    result.photometric_scale = display.range.ld_max;
+    result.exposure = 1.0;
+    result.view = img.view.clone();
+    result.pixel_aspect = img.pixel_aspect;
+    result.header = img.header.clone();
+    Ok((result, report))
+}
+
+/// Histogram adjustment up to the pixel pass: every picture-wide step (foveal image,
+/// veil, histogram, ceiling, acuity pyramid), and the [`RowMapper`] that maps each row
+/// to display values, for writers that take rows straight to their output (8-bit codes)
+/// instead of a float picture. `report.timings` covers the steps done here.
+pub fn prepare<'a>(
+    img: &'a Image,
+    opts: &Options,
+    display: &Display,
+    calibration: Option<&'a MacbethCalibration>,
+) -> Result<(RowMapper<'a>, Report)> {
     let range = display.range;
     let usable = |v: f64, min: f64| v > min && v.is_finite();
     if !(usable(range.ld_max, 0.0) && usable(range.ld_dyn, 1.0)) {
@@ -474,40 +507,6 @@ pub fn histogram_adjust_calibrated(
     let table = map.as_ref().map(|m| m.multiplier_table(cdu));
 
     lap("mapping and acuity set-up", &mut timings);
-    let veil_columns = veil_img.as_ref().map(|v| veil::row_positions(w, v));
-    let mut out = candela_image::image::pixel_buffer(w * h * 3);
-    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
-        match &acuity {
-            Some((amap, pyr)) => {
-                for (x, p) in row.chunks_exact_mut(3).enumerate() {
-                    p.copy_from_slice(&pyr.sample(x, y, amap.rate_at(x, y, w, h)));
-                }
-            }
-            None => row.copy_from_slice(&rgb[y * w * 3..(y + 1) * w * 3]),
-        }
-        if let (Some(v), Some(cols)) = (&veil_img, &veil_columns) {
-            veil::add_to_row(row, y, h, v, share, cols);
-        }
-        for p in row.chunks_exact_mut(3) {
-            if let Some(c) = &colour {
-                c.apply(p);
-            }
-            let mult = match (&table, linear_scale) {
-                (Some(t), _) => t.at(lum([p[0], p[1], p[2]])),
-                (None, Some(s)) => s,
-                (None, None) => 0.0,
-            };
-            let c = [p[0] as f64 * mult, p[1] as f64 * mult, p[2] as f64 * mult];
-            let v = match calibration {
-                Some(cal) => cal.apply(c, k),
-                None => clip_to_gamut(to_display.apply(c), y_row),
-            };
-            p[0] = v[0] as f32;
-            p[1] = v[1] as f32;
-            p[2] = v[2] as f32;
-        }
-    });
-    lap("pixels", &mut timings);
     // Stage durations from the cumulative laps.
     let mut last = 0.0;
     for t in timings.iter_mut() {
@@ -515,13 +514,36 @@ pub fn histogram_adjust_calibrated(
         t.1 = cum - last;
         last = cum;
     }
-    let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
-    result.colorimetry = display.colorimetry;
-    result.photometric_scale = range.ld_max;
-    result.exposure = 1.0;
-    result.view = img.view.clone();
-    result.pixel_aspect = img.pixel_aspect;
-    result.header = img.header.clone();
+    let f32_row = |r: [f64; 3]| r.map(|v| v as f32);
+    let mapper = RowMapper {
+        width: w,
+        height: h,
+        acuity,
+        veil: veil_img.map(|image| Veil {
+            columns: veil::row_positions(w, &image),
+            image,
+            share,
+        }),
+        colour_y: f32_row(to_xyz.0[1].map(|v| v * cdu)),
+        colour,
+        luminance: f32_row(k.map(|v| v * cdu)),
+        scale: match (table, linear_scale) {
+            (Some(t), _) => Scale::Table(t),
+            (None, Some(s)) => Scale::Linear(s as f32),
+            (None, None) => Scale::Linear(0.0),
+        },
+        output: match calibration {
+            Some(calibration) => Output::Calibrated {
+                calibration,
+                luminance_row: k,
+            },
+            None => Output::Matrix {
+                to_display,
+                grey_row: y_row,
+            },
+        },
+        rgb,
+    };
     let report = Report {
         view,
         foveal_size: (fw, fh),
@@ -534,7 +556,7 @@ pub fn histogram_adjust_calibrated(
         display: *display,
         timings,
     };
-    Ok((result, report))
+    Ok((mapper, report))
 }
 
 #[cfg(test)]

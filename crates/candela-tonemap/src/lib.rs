@@ -17,6 +17,7 @@ pub mod histogram;
 pub mod histogram_adjust;
 pub mod mesopic;
 pub mod operators;
+pub mod pixel_pass;
 pub mod point_samples;
 pub mod veil;
 pub mod vision;

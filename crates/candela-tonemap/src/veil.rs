@@ -30,24 +30,55 @@ fn weight(cos: f64) -> f64 {
     }
 }
 
+/// Lanes of the direct sum.
+const LANES: usize = 8;
+/// [`LANES`] samples: direction x, y, z and colour r, g, b.
+type SampleBlock = [[f32; LANES]; 6];
+
+candela_image::cpu_dispatch! {
+    /// Eq. 9's sums for the sample in direction `d`: `Σ wj Lj` (three channels) and
+    /// `Σ wj` over all others, with Eq. 10's weight written through the chord,
+    /// `1 − cos θ = |d − dj|² / 2`, so that it stays accurate in f32 between close
+    /// samples: `w = cos θ / |d − dj|²`. The sample itself (distance 0; distinct samples
+    /// are over half a degree apart) and those behind are left out without a branch.
+    fn weighted_sums(d: [f32; 3], blocks: &[SampleBlock]) -> [f64; 4] {
+        let mut acc = [[0.0f32; LANES]; 4];
+        for blk in blocks {
+            for l in 0..LANES {
+                let (dx, dy, dz) = (d[0] - blk[0][l], d[1] - blk[1][l], d[2] - blk[2][l]);
+                let chord2 = dx * dx + dy * dy + dz * dz;
+                let cos = d[0] * blk[0][l] + d[1] * blk[1][l] + d[2] * blk[2][l];
+                let w = if cos > 1e-6 && chord2 > 2e-9 {
+                    cos / chord2
+                } else {
+                    0.0
+                };
+                acc[0][l] += w * blk[3][l];
+                acc[1][l] += w * blk[4][l];
+                acc[2][l] += w * blk[5][l];
+                acc[3][l] += w;
+            }
+        }
+        acc.map(|a| a.iter().map(|&v| v as f64).sum::<f64>())
+    }
+}
+
 /// Veil image: Eq. 9 at every foveal sample, `share · Σ Lj wij / Σ wij` over j ≠ i.
 pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage {
     let n = fov.width * fov.height;
     let data = if n > DIRECT_SUM_LIMIT {
         by_fft(fov, share)
     } else {
-        // Structure of arrays padded to whole lanes, with one accumulator per lane,
-        // so that the inner loop vectorises (a single running sum would force the
-        // additions into sequence).
-        const LANES: usize = 8;
-        // Blocks of LANES samples: direction x, y, z and colour r, g, b.
-        let blocks: Vec<[[f64; LANES]; 6]> = (0..n.div_ceil(LANES))
+        // Structure of arrays padded to whole lanes, in f32, with one accumulator per
+        // lane, so that the inner loop vectorises (a single running sum would force the
+        // additions into sequence). Padding lanes have zero direction, so zero weight.
+        let blocks: Vec<SampleBlock> = (0..n.div_ceil(LANES))
             .map(|b| {
-                let mut blk = [[0.0f64; LANES]; 6];
+                let mut blk = [[0.0f32; LANES]; 6];
                 for (l, j) in (b * LANES..((b + 1) * LANES).min(n)).enumerate() {
                     for k in 0..3 {
-                        blk[k][l] = dirs[j][k];
-                        blk[3 + k][l] = fov.data[j][k] as f64;
+                        blk[k][l] = dirs[j][k] as f32;
+                        blk[3 + k][l] = fov.data[j][k];
                     }
                 }
                 blk
@@ -56,26 +87,8 @@ pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage 
         (0..n)
             .into_par_iter()
             .map(|i| {
-                let di = dirs[i];
-                let mut acc = [[0.0f64; LANES]; 4];
-                for blk in &blocks {
-                    for l in 0..LANES {
-                        let cos = di[0] * blk[0][l] + di[1] * blk[1][l] + di[2] * blk[2][l];
-                        // Eq. 10; the sample itself (cos = 1: distinct samples are over
-                        // half a degree apart, cos < 1 - 3e-5) and those behind are
-                        // left out without a branch on the index.
-                        let w = if cos > 1e-6 && cos < 1.0 - 1e-9 {
-                            0.5 * cos / (1.0 - cos)
-                        } else {
-                            0.0
-                        };
-                        acc[0][l] += w * blk[3][l];
-                        acc[1][l] += w * blk[4][l];
-                        acc[2][l] += w * blk[5][l];
-                        acc[3][l] += w;
-                    }
-                }
-                let [s0, s1, s2, wsum] = acc.map(|a| a.iter().sum::<f64>());
+                let di = dirs[i].map(|v| v as f32);
+                let [s0, s1, s2, wsum] = weighted_sums(di, &blocks);
                 if wsum > 1e-6 {
                     let k = share / wsum;
                     [(s0 * k) as f32, (s1 * k) as f32, (s2 * k) as f32]
@@ -114,42 +127,43 @@ pub fn foveal_coordinate(i: usize, n: usize, m: usize) -> (usize, f64) {
     (k as usize, t - k as f64)
 }
 
-/// Precomputed horizontal interpolation positions for [`add_to_row`].
-pub fn row_positions(width: usize, veil: &FovealImage) -> Vec<(usize, f64)> {
+/// Precomputed horizontal interpolation positions for [`add_to_row`]: (lower sample,
+/// fraction).
+pub fn row_positions(width: usize, veil: &FovealImage) -> Vec<(usize, f32)> {
     (0..width)
-        .map(|x| foveal_coordinate(x, width, veil.width))
+        .map(|x| {
+            let (k, f) = foveal_coordinate(x, width, veil.width);
+            (k, f as f32)
+        })
         .collect()
 }
 
 /// Eq. 11 for one picture row: `(1 − share) Lp + Lv(k)`, the veil interpolated
-/// bilinearly between the four nearest foveal samples. `columns` comes from
-/// [`row_positions`].
+/// bilinearly between the four nearest foveal samples, in f32. `columns` comes from
+/// [`row_positions`]; `line` is scratch space.
+#[inline(always)]
 pub fn add_to_row(
     row: &mut [f32],
     y: usize,
     height: usize,
     veil: &FovealImage,
     share: f64,
-    columns: &[(usize, f64)],
+    columns: &[(usize, f32)],
+    line: &mut Vec<[f32; 3]>,
 ) {
     let (vy, dy) = foveal_coordinate(y, height, veil.height);
-    let k = 1.0 - share;
+    let k = (1.0 - share) as f32;
     // The veil row at this picture row, interpolated vertically once.
-    let line: Vec<[f64; 3]> = (0..veil.width)
-        .map(|vx| {
-            let a = veil.data[vy * veil.width + vx];
-            let b = veil.data[(vy + 1) * veil.width + vx];
-            [
-                (1.0 - dy) * a[0] as f64 + dy * b[0] as f64,
-                (1.0 - dy) * a[1] as f64 + dy * b[1] as f64,
-                (1.0 - dy) * a[2] as f64 + dy * b[2] as f64,
-            ]
-        })
-        .collect();
+    line.clear();
+    line.extend((0..veil.width).map(|vx| {
+        let a = veil.data[vy * veil.width + vx];
+        let b = veil.data[(vy + 1) * veil.width + vx];
+        std::array::from_fn(|c| ((1.0 - dy) * a[c] as f64 + dy * b[c] as f64) as f32)
+    }));
     for (p, &(vx, dx)) in row.chunks_exact_mut(3).zip(columns) {
         let (lo, hi) = (line[vx], line[vx + 1]);
         for (c, v) in p.iter_mut().enumerate() {
-            *v = (k * *v as f64 + (1.0 - dx) * lo[c] + dx * hi[c]) as f32;
+            *v = k * *v + ((1.0 - dx) * lo[c] + dx * hi[c]);
         }
     }
 }

@@ -107,33 +107,9 @@ pub(super) fn planar_pixel(line: &[u8], n: usize, i: usize) -> [u8; 4] {
     [line[i], line[n + i], line[2 * n + i], line[3 * n + i]]
 }
 
-/// Defines a row kernel twice, portable and compiled for AVX2 (8 lanes instead of SSE2's
-/// 4), and a public-in-module entry that picks one by run-time CPU detection. The
-/// arithmetic is identical (no FMA contraction), so results do not depend on the CPU.
-macro_rules! row_kernel {
-    ($(#[$doc:meta])* fn $name:ident $(<const $c:ident: usize>)? ($($arg:ident: $ty:ty),*) $body:block) => {
-        $(#[$doc])*
-        pub(super) fn $name $(<const $c: usize>)? ($($arg: $ty),*) {
-            #[inline(always)]
-            fn kernel $(<const $c: usize>)? ($($arg: $ty),*) $body
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            unsafe fn kernel_avx2 $(<const $c: usize>)? ($($arg: $ty),*) {
-                kernel $(::<$c>)? ($($arg),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports the feature the function is compiled for.
-                return unsafe { kernel_avx2 $(::<$c>)? ($($arg),*) };
-            }
-            kernel $(::<$c>)? ($($arg),*)
-        }
-    };
-}
-
-row_kernel! {
+crate::cpu_dispatch! {
     /// Decode a planar scanline of `n` pixels into interleaved RGB floats (`out`: 3n).
-    fn planes_to_floats(line: &[u8], n: usize, out: &mut [f32]) {
+    pub(super) fn planes_to_floats(line: &[u8], n: usize, out: &mut [f32]) {
         let (r, g, b, e) = planes(line, n);
         for ((((o, &r), &g), &b), &e) in out.chunks_exact_mut(3).zip(r).zip(g).zip(b).zip(e) {
             o.copy_from_slice(&rgbe_to_float([r, g, b, e]));
@@ -141,10 +117,10 @@ row_kernel! {
     }
 }
 
-row_kernel! {
+crate::cpu_dispatch! {
     /// Encode `n` pixels of `STRIDE` interleaved floats each (RGB from the first three,
     /// or grey from the only one when `STRIDE` is 1) into a planar scanline.
-    fn floats_to_planes<const STRIDE: usize>(src: &[f32], n: usize, line: &mut [u8]) {
+    pub(super) fn floats_to_planes<const STRIDE: usize>(src: &[f32], n: usize, line: &mut [u8]) {
         let (r, g, b, e) = planes_mut(line, n);
         let pixels = src.chunks_exact(STRIDE).zip(r).zip(g).zip(b).zip(e);
         for ((((p, r), g), b), e) in pixels {
@@ -170,10 +146,10 @@ pub(super) struct ColourEdit {
     pub factor: f64,
 }
 
-row_kernel! {
+crate::cpu_dispatch! {
     /// Apply `edit` to a planar scanline of `n` pixels in place (RGBE → float → RGBE),
     /// through planar float blocks so that every step is a plain vector loop.
-    fn edit_planes(line: &mut [u8], n: usize, edit: &ColourEdit) {
+    pub(super) fn edit_planes(line: &mut [u8], n: usize, edit: &ColourEdit) {
         const BLOCK: usize = 64;
         let (r, g, b, e) = planes_mut(line, n);
         let m = &edit.matrix;
