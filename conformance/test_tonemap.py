@@ -137,11 +137,6 @@ def compare(radiance_bin, candela_bin, pic, flags, constants, tmp_path):
 def test_matches_pcond(pictures, radiance_bin, candela_bin, scene, flags, tmp_path):
     mae, p99 = compare(radiance_bin, candela_bin, pictures[scene], flags, "radiance", tmp_path)
     RESULTS[("radiance", scene, " ".join(flags) or "-")] = (mae, p99)
-    if scene == "office_photo" and flags == ["-s"] and not (mae <= 1.0 and p99 <= 4.0):
-        # Open, not explained yet: on the merged photograph pcond's histogram reaches
-        # about 2 % higher than ours, and the human ceiling alone (-s) turns that into
-        # MAE 2.2 / P99 5 codes; every other switch set on it agrees within the bounds.
-        pytest.xfail(f"open disagreement with pcond -s on the merged photograph: MAE {mae:.2f}")
     assert mae <= 1.0 and p99 <= 4.0, f"{scene} {flags}: MAE {mae:.3f}, P99 {p99:.1f}"
 
 

@@ -3,9 +3,12 @@
 //! paper's histogram uses foveal samples only; these are used with the Radiance
 //! constants, to reproduce pcond.
 //!
-//! The random numbers are POSIX `drand48` from its default state, so that the same
-//! pixels are drawn as by pcond; a hand-written generator because the sequence itself
-//! must be `drand48`'s, which no maintained crate promises.
+//! The random numbers are `drand48` from the state glibc starts it in, so that the same
+//! pixels are drawn as by pcond (which never seeds it); a hand-written generator
+//! because the sequence itself must be `drand48`'s, which no maintained crate promises.
+//! glibc starts from X = 0, not from the 0x1234ABCD330E that POSIX gives for
+//! `srand48`'s default; the sequence of a pcond run, logged by interposing
+//! `drand48`, begins 0xB / 2⁴⁸ (test below).
 
 /// POSIX `drand48`: 48-bit linear congruential generator, a = 0x5DEECE66D, c = 0xB.
 #[derive(Debug, Clone)]
@@ -14,11 +17,9 @@ pub struct Drand48 {
 }
 
 impl Default for Drand48 {
-    /// The state before any `srand48` call (0x1234ABCD330E).
+    /// glibc's state before any `srand48` call: 0.
     fn default() -> Drand48 {
-        Drand48 {
-            state: 0x1234_ABCD_330E,
-        }
+        Drand48 { state: 0 }
     }
 }
 
@@ -86,15 +87,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn drand48_matches_the_posix_sequence() {
-        // glibc: drand48() x3 from the default state.
+    fn drand48_matches_an_unseeded_glibc_sequence() {
+        // The first three values pcond drew (its drand48 calls logged under glibc).
         let mut r = Drand48::default();
         let a = r.next_f64();
         let b = r.next_f64();
         let c = r.next_f64();
-        assert!((a - 0.396464773760275).abs() < 1e-15, "{a}");
-        assert!((b - 0.840485369411425).abs() < 1e-15, "{b}");
-        assert!((c - 0.353336097245244).abs() < 1e-15, "{c}");
+        assert_eq!(a, 3.907985046680551e-14);
+        assert_eq!(b, 0.000_985_394_674_650_308_4);
+        assert!((c - 0.041_631_001_594_613_08).abs() < 1e-17, "{c}");
+        // From POSIX's srand48 default state instead, the familiar 0.3965, 0.8405.
+        let mut p = Drand48 {
+            state: 0x1234_ABCD_330E,
+        };
+        assert!((p.next_f64() - 0.396_464_773_760_275).abs() < 1e-15);
+        assert!((p.next_f64() - 0.840_485_369_411_425).abs() < 1e-15);
     }
 
     #[test]
