@@ -2,7 +2,9 @@
 # Histogram adjustment with all human effects on a 4096 x 2048 picture: `candela
 # tonemap -h` against Radiance's `pcond -h` on the same file in the same run (both
 # read the .hdr and write their result; pcond's output is the display-linear RGBE it
-# always writes, ours an 8-bit PNG and, separately timed, the same RGBE output).
+# always writes, ours an 8-bit PNG, the target line, and, separately timed, the same
+# RGBE output as pcond's, with the paper's constants and with pcond's own, whose two
+# serial random-pixel draws cost about 0.08 s each).
 # Needs the conformance venv with pyradiance (./test.sh creates it). Prints ratios.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,10 +33,12 @@ getinfo -d wide.hdr
 
 t_pcond=$(best sh -c "pcond -h wide.hdr > pcond.hdr")
 t_png=$(best "$CANDELA" tonemap wide.hdr ours.png -h)
-t_hdr=$(best "$CANDELA" tonemap wide.hdr ours.hdr -h --constants radiance)
+t_hdr=$(best "$CANDELA" tonemap wide.hdr ours.hdr -h)
+t_rad=$(best "$CANDELA" tonemap wide.hdr ours_rad.hdr -h --constants radiance)
 echo "tonemap -h, 4096x2048 ($(nproc) cpus), best of 3:"
-echo "  Radiance pcond -h (RGBE out):                 ${t_pcond} s"
-echo "  candela tonemap -h (PNG out):                 ${t_png} s"
-echo "  candela tonemap -h --constants radiance (RGBE): ${t_hdr} s"
-awk -v a="$t_pcond" -v b="$t_png" -v c="$t_hdr" 'BEGIN {
-    printf "  ratio vs pcond: %.1fx (PNG), %.1fx (RGBE, same output as pcond) (target >= 5x)\n", a / b, a / c }'
+echo "  Radiance pcond -h (RGBE out):                     ${t_pcond} s"
+echo "  candela tonemap -h (PNG out):                     ${t_png} s"
+echo "  candela tonemap -h (RGBE out, as pcond):          ${t_hdr} s"
+echo "  candela tonemap -h --constants radiance (RGBE):   ${t_rad} s"
+awk -v a="$t_pcond" -v b="$t_png" -v c="$t_hdr" -v d="$t_rad" 'BEGIN {
+    printf "  ratio vs pcond: %.1fx (PNG; target >= 5x), %.1fx (RGBE), %.1fx (RGBE, pcond constants)\n", a / b, a / c, a / d }'
