@@ -63,6 +63,7 @@ fn scene_args() -> SceneArgs {
         illuminant: None,
         nqcdivs: 5,
         flatten_includes: false,
+        facet_curves: false,
         bounces: 8,
         seed: 0,
     }

@@ -129,9 +129,15 @@ pub struct SceneArgs {
     /// with a sky, else the emitters' flux-weighted mix.
     #[arg(long)]
     pub illuminant: Option<String>,
-    /// Subdivisions per quarter circle for cylinders, cones, rings and tori.
+    /// Subdivisions per quarter circle for the curved entities reduced to faces: tori
+    /// and prisms always, cylinders, cones and rings when they emit, are panes, or
+    /// with --facet-curves.
     #[arg(long, default_value_t = 5)]
     pub nqcdivs: usize,
+    /// Reduce cylinders, cones and rings to faces instead of tracing them as exact
+    /// surfaces (analytic is the default, as in Radiance).
+    #[arg(long)]
+    pub facet_curves: bool,
     /// Expand MGF includes into world triangles instead of instancing them (each
     /// included file is otherwise stored once and placed by its transforms).
     #[arg(long)]
@@ -170,6 +176,7 @@ pub fn load_scene_bands(
         nqcdivs: a.nqcdivs,
         embedded,
         flatten_includes: a.flatten_includes,
+        facet_curves: a.facet_curves,
     };
     let mut scene = match text {
         Some(t) => candela_render::load_str(&a.scene.display().to_string(), t, &colour, &opts)?,
@@ -509,10 +516,12 @@ pub fn print_scene(scene: &Scene) {
     let st = &scene.stats;
     let c = scene.colour.as_ref().expect("loaded scenes have colours");
     eprintln!(
-        "scene: {} faces -> {} triangles, {} spheres, {} emitting primitives, {} luminaires{}",
+        "scene: {} faces -> {} triangles, {} spheres, {} cones/cylinders, {} rings, {} emitting primitives, {} luminaires{}",
         st.faces,
         st.triangles,
         st.spheres,
+        st.cones,
+        st.rings,
         st.emitters,
         st.luminaires,
         if scene.environment.is_some() {

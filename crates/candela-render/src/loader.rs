@@ -11,6 +11,7 @@ use crate::instance::{Affine, Instance, Prototype};
 use crate::light::{Emitter, Luminaire, Profile, Shape};
 use crate::material::{Interface, Material};
 use crate::math::V3;
+use crate::quadric::{Cone, Ring};
 use crate::scene::Scene;
 use crate::triangulate::triangulate;
 use candela_color::{MgfColor, Spectrum};
@@ -33,6 +34,9 @@ pub struct LoadOptions {
     pub embedded: Vec<(String, String)>,
     /// Expand every include into world-space triangles instead of instancing it.
     pub flatten_includes: bool,
+    /// Reduce cones, cylinders and rings to faces (as the MGF parser does for
+    /// handlers without them) instead of keeping them analytic.
+    pub facet_curves: bool,
 }
 
 /// A luminaire as read, before colours are known.
@@ -51,10 +55,13 @@ struct Collector {
     material_index: HashMap<(String, u64), u32>,
     triangles: Vec<Triangle>,
     spheres: Vec<Sphere>,
+    cones: Vec<Cone>,
+    rings: Vec<Ring>,
     luminaires: Vec<RawLuminaire>,
     faces: u64,
     degenerate: u64,
     embedded: HashMap<String, String>,
+    facet_curves: bool,
     warnings: Vec<String>,
     /// Handle `i` includes as instances (the top level only: inside a prototype the
     /// parser expands includes).
@@ -78,6 +85,8 @@ struct Collector {
 struct RawPrototype {
     triangles: Vec<Triangle>,
     spheres: Vec<Sphere>,
+    cones: Vec<Cone>,
+    rings: Vec<Ring>,
     luminaires: Vec<RawLuminaire>,
     faces: u64,
     degenerate: u64,
@@ -126,6 +135,70 @@ fn placements(outer: Xform, spec: Option<&XfSpec>) -> Vec<Xform> {
 
 fn finite3(p: [f64; 3]) -> bool {
     p.iter().all(|c| c.is_finite())
+}
+
+/// A cone as MGF gives it, in the frame of its file.
+struct LocalCone {
+    p0: [f64; 3],
+    p1: [f64; 3],
+    r0: f64,
+    r1: f64,
+    inward: bool,
+}
+
+impl LocalCone {
+    /// The cone placed by `x` (None when degenerate). A mirroring transform turns the
+    /// side inside out, as it reverses the faces the cone would be reduced to.
+    fn placed(&self, x: &Xform, material: u32) -> Option<Cone> {
+        let (a, b) = (x.point(self.p0), x.point(self.p1));
+        let (r0, r1) = (x.length(self.r0), x.length(self.r1));
+        let axis = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let length = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+        let usable = finite3(a) && finite3(b) && r0.is_finite() && r1.is_finite();
+        if !usable || length <= 0.0 || (r0 <= 0.0 && r1 <= 0.0) {
+            return None;
+        }
+        Some(Cone {
+            base: V3::from_f64(a),
+            axis: V3::from_f64(axis.map(|v| v / length)),
+            length: length as f32,
+            r0: r0 as f32,
+            r1: r1 as f32,
+            inward: self.inward != x.reverses(),
+            material,
+        })
+    }
+}
+
+/// A ring as MGF gives it, in the frame of its file.
+struct LocalRing {
+    centre: [f64; 3],
+    normal: [f64; 3],
+    r_in: f64,
+    r_out: f64,
+}
+
+impl LocalRing {
+    /// The ring placed by `x` (None when degenerate); mirrored, its front flips with
+    /// the faces it would be reduced to.
+    fn placed(&self, x: &Xform, material: u32) -> Option<Ring> {
+        let c = x.point(self.centre);
+        let n = x.normal(self.normal);
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let (r_in, r_out) = (x.length(self.r_in), x.length(self.r_out));
+        let usable = finite3(c) && finite3(n) && r_in.is_finite() && r_out.is_finite();
+        if !usable || len <= 0.0 || r_out <= r_in.max(0.0) {
+            return None;
+        }
+        let k = if x.reverses() { -1.0 / len } else { 1.0 / len };
+        Some(Ring {
+            centre: V3::from_f64(c),
+            normal: V3::from_f64(n.map(|v| v * k)),
+            r_in: r_in.max(0.0) as f32,
+            r_out: r_out as f32,
+            material,
+        })
+    }
 }
 
 impl Collector {
@@ -220,6 +293,54 @@ impl Collector {
             radius: r as f32,
             material,
         });
+        Ok(())
+    }
+
+    /// `cone v1 r1 v2 r2` or `cyl v1 r v2` (the parser has checked the radii: not both
+    /// zero, of one sign; negative for an inward normal).
+    fn cone(&mut self, st: &State, args: &[&str]) -> std::result::Result<(), MgfError> {
+        let (v1, r1, v2, r2) = match args.len() {
+            4 => (args[1], args[2], args[3], args[2]),
+            5 => (args[1], args[2], args[3], args[4]),
+            _ => return Err(ErrorKind::ArgCount.into()),
+        };
+        let p0 = st.vertex(v1).ok_or(ErrorKind::Undefined)?.p;
+        let p1 = st.vertex(v2).ok_or(ErrorKind::Undefined)?.p;
+        let num = |a: &str| a.parse::<f64>().map_err(|_| ErrorKind::ArgType);
+        let (r0, r1) = (num(r1)?, num(r2)?);
+        let local = LocalCone {
+            p0,
+            p1,
+            r0: r0.abs(),
+            r1: r1.abs(),
+            inward: r0 < 0.0 || r1 < 0.0,
+        };
+        let material = self.material(st);
+        match local.placed(&st.transform(), material) {
+            Some(c) => self.cones.push(c),
+            None => self.degenerate += 1,
+        }
+        Ok(())
+    }
+
+    /// `ring centre r_in r_out`; the centre vertex's normal is the front.
+    fn ring(&mut self, st: &State, args: &[&str]) -> std::result::Result<(), MgfError> {
+        if args.len() != 4 {
+            return Err(ErrorKind::ArgCount.into());
+        }
+        let v = st.vertex(args[1]).ok_or(ErrorKind::Undefined)?;
+        let num = |a: &str| a.parse::<f64>().map_err(|_| ErrorKind::ArgType);
+        let local = LocalRing {
+            centre: v.p,
+            normal: v.n,
+            r_in: num(args[2])?,
+            r_out: num(args[3])?,
+        };
+        let material = self.material(st);
+        match local.placed(&st.transform(), material) {
+            Some(g) => self.rings.push(g),
+            None => self.degenerate += 1,
+        }
         Ok(())
     }
 
@@ -325,6 +446,7 @@ impl Collector {
         let child = Collector {
             embedded: self.embedded.clone(),
             nqcdivs: self.nqcdivs,
+            facet_curves: self.facet_curves,
             entry: Some(Box::new(st.clone())),
             ..Collector::default()
         };
@@ -357,6 +479,22 @@ impl Collector {
                     s
                 })
                 .collect(),
+            cones: c
+                .cones
+                .into_iter()
+                .map(|mut k| {
+                    k.material += base;
+                    k
+                })
+                .collect(),
+            rings: c
+                .rings
+                .into_iter()
+                .map(|mut g| {
+                    g.material += base;
+                    g
+                })
+                .collect(),
             luminaires: c.luminaires,
             faces: c.faces,
             degenerate: c.degenerate,
@@ -370,6 +508,20 @@ impl Handler for Collector {
     fn supports(&self, e: Entity) -> bool {
         matches!(e, Entity::Face | Entity::Sph | Entity::Ies)
             || (self.instancing && e == Entity::Include)
+            || (!self.facet_curves && matches!(e, Entity::Cyl | Entity::Cone | Entity::Ring))
+    }
+
+    /// Cones, cylinders and rings stay analytic unless their material emits or is a
+    /// specular transmitter: light sampling, portals and shadow-ray panes work on
+    /// faces, so those are reduced.
+    fn takes_curved(&self, st: &State, e: Entity) -> bool {
+        match e {
+            Entity::Cyl | Entity::Cone | Entity::Ring if self.supports(e) => {
+                let m = st.material();
+                !(m.ed > 0.0 || m.ts > 0.0)
+            }
+            _ => self.supports(e),
+        }
     }
 
     fn entity(
@@ -381,6 +533,8 @@ impl Handler for Collector {
         match e {
             Entity::Face => self.face(st, args),
             Entity::Sph => self.sphere(st, args),
+            Entity::Cyl | Entity::Cone => self.cone(st, args),
+            Entity::Ring => self.ring(st, args),
             Entity::Ies => self.ies(st, args),
             Entity::Include => self.include(st, args),
             _ => Ok(()),
@@ -413,6 +567,7 @@ fn new_parser(opts: &LoadOptions) -> Parser<Collector> {
         embedded: opts.embedded.iter().cloned().collect(),
         instancing: !opts.flatten_includes,
         nqcdivs: opts.nqcdivs,
+        facet_curves: opts.facet_curves,
         ..Collector::default()
     };
     let mut p = Parser::new(c);
@@ -526,6 +681,32 @@ fn place_includes(c: &mut Collector) -> (Vec<Prototype>, Vec<Instance>, u64) {
                 material: s.material,
             });
         }
+        let f = |v: V3| [v.x as f64, v.y as f64, v.z as f64];
+        for k in &proto.cones {
+            let local = LocalCone {
+                p0: f(k.base),
+                p1: f(k.base + k.axis * k.length),
+                r0: k.r0 as f64,
+                r1: k.r1 as f64,
+                inward: k.inward,
+            };
+            match local.placed(x, k.material) {
+                Some(placed) => c.cones.push(placed),
+                None => c.degenerate += 1,
+            }
+        }
+        for g in &proto.rings {
+            let local = LocalRing {
+                centre: f(g.centre),
+                normal: f(g.normal),
+                r_in: g.r_in as f64,
+                r_out: g.r_out as f64,
+            };
+            match local.placed(x, g.material) {
+                Some(placed) => c.rings.push(placed),
+                None => c.degenerate += 1,
+            }
+        }
         for l in &proto.luminaires {
             c.luminaires.push(RawLuminaire {
                 file: l.file.clone(),
@@ -581,6 +762,10 @@ fn build(mut c: Collector, choice: &ColourChoice) -> Result<Scene> {
     }
     scene.triangles = c.triangles;
     scene.spheres = c.spheres;
+    scene.stats.cones = c.cones.len() as u64;
+    scene.stats.rings = c.rings.len() as u64;
+    scene.cones = c.cones;
+    scene.rings = c.rings;
     scene.stats.instances = instances.len() as u64;
     scene.stats.instanced_triangles = instanced_triangles;
     scene.prototypes = prototypes;

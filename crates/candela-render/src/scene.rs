@@ -10,12 +10,17 @@ use crate::light::{
 };
 use crate::material::Material;
 use crate::math::{offset_origin, Ray, V3};
+use crate::quadric::{hit_cone, hit_ring, Cone, Ring};
 
 /// Which primitive a hit is on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Prim {
     Triangle(u32),
     Sphere(u32),
+    /// An analytic cone or cylinder side.
+    Cone(u32),
+    /// An analytic ring (annulus or disc).
+    Ring(u32),
     /// A triangle of an instanced prototype (instances never emit).
     Instanced {
         instance: u32,
@@ -45,6 +50,10 @@ pub struct SceneStats {
     pub triangles: u64,
     pub degenerate_faces: u64,
     pub spheres: u64,
+    /// Analytic cones and cylinders.
+    pub cones: u64,
+    /// Analytic rings.
+    pub rings: u64,
     /// Placements of instanced includes, and the triangles they stand for.
     pub instances: u64,
     pub instanced_triangles: u64,
@@ -79,6 +88,10 @@ struct Strategy {
 pub struct Scene {
     pub triangles: Vec<Triangle>,
     pub spheres: Vec<Sphere>,
+    /// Non-emitting, non-pane cones and cylinders (emitting ones are faces).
+    pub cones: Vec<Cone>,
+    /// Non-emitting, non-pane rings (emitting ones are faces).
+    pub rings: Vec<Ring>,
     /// Instanced geometry: prototypes and their placements (MGF includes).
     pub prototypes: Vec<Prototype>,
     pub instances: Vec<Instance>,
@@ -116,6 +129,8 @@ impl Scene {
         }
         let mut bounds: Vec<Aabb> = self.triangles.iter().map(Triangle::bounds).collect();
         bounds.extend(self.spheres.iter().map(Sphere::bounds));
+        bounds.extend(self.cones.iter().map(Cone::bounds));
+        bounds.extend(self.rings.iter().map(Ring::bounds));
         bounds.extend(self.instances.iter().map(|i| {
             i.bounds(&self.prototypes[i.prototype as usize])
                 .unwrap_or(Aabb::EMPTY)
@@ -202,7 +217,9 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let sheared = Sheared::new(ray);
         let n_tri = self.triangles.len() as u32;
-        let n_prim = n_tri + self.spheres.len() as u32;
+        let n_sph = n_tri + self.spheres.len() as u32;
+        let n_cone = n_sph + self.cones.len() as u32;
+        let n_prim = n_cone + self.rings.len() as u32;
         let mut best: Option<(f32, Prim, [f32; 3])> = None;
         self.bvh.traverse(ray, t_max, |id, tm| {
             if id < n_tri {
@@ -213,8 +230,8 @@ impl Scene {
                     return Some(t);
                 }
             } else if id < n_prim {
-                if let Some(t) = hit_sphere(ray, &self.spheres[(id - n_tri) as usize], 0.0, tm) {
-                    best = Some((t, Prim::Sphere(id - n_tri), [0.0; 3]));
+                if let Some((t, prim)) = self.hit_curved(ray, id - n_tri, tm) {
+                    best = Some((t, prim, [0.0; 3]));
                     return Some(t);
                 }
             } else {
@@ -256,6 +273,15 @@ impl Scene {
                 let ng = (p - s.centre).normalized();
                 (ng, ng, s.material)
             }
+            Prim::Cone(id) => {
+                let c = &self.cones[id as usize];
+                let ng = c.normal_at(p);
+                (ng, ng, c.material)
+            }
+            Prim::Ring(id) => {
+                let g = &self.rings[id as usize];
+                (g.normal, g.normal, g.material)
+            }
             Prim::Instanced { instance, triangle } => {
                 let inst = &self.instances[instance as usize];
                 let tri = &self.prototypes[inst.prototype as usize].triangles[triangle as usize];
@@ -276,6 +302,22 @@ impl Scene {
         })
     }
 
+    /// The nearest hit before `t_max` of analytic primitive `k` counted from the first
+    /// sphere (spheres, then cones, then rings).
+    #[inline]
+    fn hit_curved(&self, ray: &Ray, k: u32, t_max: f32) -> Option<(f32, Prim)> {
+        let (n_sph, n_cone) = (self.spheres.len() as u32, self.cones.len() as u32);
+        if k < n_sph {
+            hit_sphere(ray, &self.spheres[k as usize], 0.0, t_max).map(|t| (t, Prim::Sphere(k)))
+        } else if k < n_sph + n_cone {
+            let i = k - n_sph;
+            hit_cone(ray, &self.cones[i as usize], 0.0, t_max).map(|t| (t, Prim::Cone(i)))
+        } else {
+            let i = k - n_sph - n_cone;
+            hit_ring(ray, &self.rings[i as usize], 0.0, t_max).map(|t| (t, Prim::Ring(i)))
+        }
+    }
+
     /// Transmittance from `p` (on a surface with normal `n`) along unit `d` over
     /// `dist`: zero when blocked, the product of thin panes' transmittances otherwise.
     /// Any opaque hit ends the search (no nearest-hit ordering is needed).
@@ -288,7 +330,8 @@ impl Scene {
         let ray = Ray::new(o, d);
         let sheared = Sheared::new(&ray);
         let n_tri = self.triangles.len() as u32;
-        let n_prim = n_tri + self.spheres.len() as u32;
+        let n_sph = n_tri + self.spheres.len() as u32;
+        let n_prim = n_sph + self.cones.len() as u32 + self.rings.len() as u32;
         let mut through = V3::ONE;
         let mut panes = 0;
         self.bvh.traverse(&ray, t_max, |id, tm| {
@@ -304,6 +347,14 @@ impl Scene {
                 let inst = &self.instances[(id - n_prim) as usize];
                 let proto = &self.prototypes[inst.prototype as usize];
                 if proto.occluded(&inst.object_ray(&ray), tm) {
+                    through = V3::ZERO;
+                    return None;
+                }
+                return Some(tm);
+            } else if id >= n_sph {
+                // Cones and rings hold no panes (the loader makes faces of those): any
+                // hit blocks.
+                if self.hit_curved(&ray, id - n_tri, tm).is_some() {
                     through = V3::ZERO;
                     return None;
                 }
@@ -339,7 +390,7 @@ impl Scene {
         let e = match h.prim {
             Prim::Triangle(i) => self.tri_emitter.get(i as usize),
             Prim::Sphere(i) => self.sphere_emitter.get(i as usize),
-            Prim::Instanced { .. } => None,
+            Prim::Cone(_) | Prim::Ring(_) | Prim::Instanced { .. } => None,
         };
         let Some(&e) = e else { return V3::ZERO };
         if e == NONE {
@@ -387,7 +438,7 @@ impl Scene {
                     sphere_pdf_area(&self.spheres[i as usize], from, h.p, h.ng),
                 )
             }
-            Prim::Instanced { .. } => return 0.0,
+            Prim::Cone(_) | Prim::Ring(_) | Prim::Instanced { .. } => return 0.0,
         };
         let w = h.p - from;
         let d2 = w.length2();

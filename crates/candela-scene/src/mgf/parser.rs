@@ -25,6 +25,14 @@ pub const MAX_INCLUDE_DEPTH: usize = 64;
 pub trait Handler {
     /// Does the handler take this entity? Unsupported entities are reduced or dropped.
     fn supports(&self, e: Entity) -> bool;
+    /// Does the handler take this curved entity (`sph`, `cyl`, `cone`, `ring`, `torus`,
+    /// `prism`) in the current contexts, or should it be reduced to faces? Defaults to
+    /// [`Handler::supports`]; a renderer that keeps surfaces analytic but needs faces
+    /// for, say, emitting materials decides here from `state`'s material.
+    fn takes_curved(&self, state: &State, e: Entity) -> bool {
+        let _ = state;
+        self.supports(e)
+    }
     /// One entity; `args[0]` is the keyword. Contexts in `state` are already updated.
     fn entity(
         &mut self,
@@ -307,7 +315,15 @@ impl<H: Handler> Parser<H> {
 
     /// [`Parser::dispatch`] for an entity already looked up (`args[0]` is its keyword).
     fn dispatch_entity(&mut self, e: Entity, args: &[&str]) -> Result<()> {
-        let supported = self.handler.supports(e);
+        let supported = match e {
+            Entity::Sph
+            | Entity::Cyl
+            | Entity::Cone
+            | Entity::Ring
+            | Entity::Torus
+            | Entity::Prism => self.handler.takes_curved(&self.state, e),
+            _ => self.handler.supports(e),
+        };
         match e {
             Entity::Comment => {}
             Entity::Color => self.state.color_entity(args)?,
