@@ -35,9 +35,9 @@ candela's spectral picture dimmed by 10 %. The luminance of one lamp seen direct
 agree within 0.5 % (units). Per-8x8-block mean luminance differences are printed in the
 summary, not asserted (the blocks on the mirror spheres differ in sampling noise).
 
-Mitsuba is optional (not in requirements.txt: the test takes about 95 s on the 2 shared cores
-here, 71 s of it candela's spectral render);
-the test skips with the reason when `import mitsuba` fails.
+Mitsuba is in requirements.txt, so test.sh installs it and CI runs this test (about 70 s on
+the 2 cores here, 30 s of it candela's spectral render); where `import mitsuba` fails the
+test skips with the reason.
 """
 from __future__ import annotations
 
