@@ -27,6 +27,9 @@ candela renders the MGF file `--spectral` (the reference mode, 41 wavelengths) a
 default RGB mode (`--space sharp`, prefiltered for the lamps' flux-weighted mix);
 both are converted to XYZ (`candela convert --primaries xyz`).
 
+The same room filled with a participating medium (`candela render --medium`) is compared
+with Mitsuba's `volpath` integrator and its `homogeneous` medium (`test_fog_matches_volpath`).
+
 Compared: the MEAN colour of each picture, CIE 1994 Delta E* <= 1 against Mitsuba's, in
 L*a*b* with the white = mean XYZ of Mitsuba's brightest 1 % of pixels (by Y), scaled to
 Y_n = the 99th percentile of Mitsuba's Y (the white bench/appc.py uses for Table 1); the
@@ -319,6 +322,59 @@ def test_comparison_has_teeth(renders, wrong):
     de = mean_de(img, ref, white)
     RESULTS.append(f"must fail: {wrong}: Delta E94 {de:.2f}")
     assert de > TOL_DE
+
+
+def fog_scene(mi, spp: int, medium: tuple[float, float, float]) -> dict:
+    """The room filled with Mitsuba's `homogeneous` medium (sigma_t 1/m, albedo, `hg`
+    phase with g), seen by `volpath`: the sensor sits in it, every shape has it outside
+    (the walls, lamps and spheres all face into the room)."""
+    sigma_t, albedo, g = medium
+    room = mitsuba_scene(mi, spp)
+    room["integrator"] = {"type": "volpath", "max_depth": BOUNCES + 1}
+    room["sensor"]["medium"] = {"type": "ref", "id": "fog"}
+    for v in room.values():
+        if isinstance(v, dict) and v.get("type") in ("rectangle", "sphere"):
+            v["exterior"] = {"type": "ref", "id": "fog"}
+    # A referenced object must come before its users.
+    fog = {"type": "homogeneous", "sigma_t": sigma_t, "albedo": albedo,
+           "phase": {"type": "hg", "g": g}}
+    return {"type": "scene", "fog": fog, **{k: v for k, v in room.items() if k != "type"}}
+
+
+FOGS = [(0.3, 0.8, 0.3), (1.0, 0.5, 0.7)]
+SPP_FOG_MITSUBA = 512
+SPP_FOG_CANDELA = int(512 * _SCALE)
+
+
+@pytest.mark.parametrize("medium", FOGS, ids=lambda m: "sigma%g-albedo%g-g%g" % m)
+def test_fog_matches_volpath(candela_bin, medium, tmp_path):
+    """`candela render --medium` against Mitsuba's volumetric path tracer in the same
+    room: mean luminance within 2 % and mean colour within Delta E94 1; a wrong albedo
+    must fail the same test."""
+    mi, _ = set_variant()
+    parts = [render_mitsuba(mi, fog_scene(mi, SPP_FOG_MITSUBA // 2, medium),
+                            SPP_FOG_MITSUBA // 2, seed) for seed in range(2)]
+    ref = np.mean(parts, 0)
+    white = white_of(ref)
+    mgf = tmp_path / "room_both.mgf"
+    mgf.write_text(appc.scene("both"))
+    sigma_t, albedo, g = medium
+
+    def ours(a: float) -> np.ndarray:
+        flags = ["--space", "sharp", "--medium", str(sigma_t), "--medium-albedo", str(a),
+                 "--medium-g", str(g)]
+        return render_candela(candela_bin, mgf, tmp_path / "fog.hdr", flags,
+                              spp=SPP_FOG_CANDELA)
+
+    img = ours(albedo)
+    de = mean_de(img, ref, white)
+    dy = img[..., 1].mean() / ref[..., 1].mean() - 1
+    wrong = mean_de(ours(albedo * 0.75), ref, white)
+    RESULTS.append(f"fog sigma_t {sigma_t}/m albedo {albedo} g {g}: Y {dy:+.2%}, Delta E94 "
+                   f"{de:.2f} (albedo x 0.75 must fail: {wrong:.2f}); Mitsuba halves "
+                   f"against each other {mean_de(parts[0], parts[1], white):.2f}")
+    assert abs(dy) < 0.02 and de <= TOL_DE, f"Y {dy:+.2%}, Delta E94 {de:.2f}"
+    assert wrong > TOL_DE
 
 
 def test_timing(renders):

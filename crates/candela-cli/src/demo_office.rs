@@ -64,6 +64,9 @@ fn scene_args() -> SceneArgs {
         nqcdivs: 5,
         flatten_includes: false,
         facet_curves: false,
+        medium: None,
+        medium_albedo: 1.0,
+        medium_g: 0.0,
         bounces: 8,
         seed: 0,
     }

@@ -142,7 +142,23 @@ pub struct SceneArgs {
     /// included file is otherwise stored once and placed by its transforms).
     #[arg(long)]
     pub flatten_includes: bool,
-    /// Most scattering events per path.
+    /// Fill the scene with a uniform grey participating medium (fog, mist) of this
+    /// extinction coefficient, 1/m (the mean free path is its inverse). Light from the
+    /// sky and sun cannot cross it: only sources inside light the scene.
+    #[arg(long, value_name = "PER_METRE")]
+    pub medium: Option<f32>,
+    /// Single-scattering albedo of --medium (1: scatters only; 0: absorbs only).
+    #[arg(long, default_value_t = 1.0, requires = "medium")]
+    pub medium_albedo: f32,
+    /// Henyey–Greenstein asymmetry of --medium (0 isotropic, towards 1 forward).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        requires = "medium",
+        allow_negative_numbers = true
+    )]
+    pub medium_g: f32,
+    /// Most scattering events per path (in the medium as on surfaces).
     #[arg(long, default_value_t = 8)]
     pub bounces: u32,
     /// Seed of the sample sequence (same seed, same picture, any thread count).
@@ -184,6 +200,12 @@ pub fn load_scene_bands(
     };
     if let Some(kind) = &a.sky {
         scene.set_sky(make_sky(a, kind)?);
+    }
+    if let Some(e) = a.medium {
+        scene.medium = Some(
+            candela_render::medium::Medium::new(e, a.medium_albedo, a.medium_g)
+                .map_err(anyhow::Error::msg)?,
+        );
     }
     scene.finish();
     if bands.is_some_and(|b| b[0] > 380.0) {

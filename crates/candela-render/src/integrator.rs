@@ -5,6 +5,7 @@
 
 use crate::material::Material;
 use crate::math::{offset_origin, Ray, V3};
+use crate::medium::Medium;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 
@@ -147,7 +148,29 @@ fn continue_path(
     s: &Settings,
 ) {
     loop {
-        let Some(h) = scene.intersect(&ray, f32::INFINITY) else {
+        let hit = scene.intersect(&ray, f32::INFINITY);
+        if let Some(m) = &scene.medium {
+            // A free flight: scattered in the medium before the surface (or never
+            // reaching infinity), or through to it with the transmittance divided out.
+            let t = m.sample_distance(sampler.next1());
+            if t < hit.map_or(f32::INFINITY, |h| h.t) {
+                if st.want_features && st.first.is_none() {
+                    st.first = Some(Features {
+                        albedo: V3::ZERO,
+                        normal: -ray.d,
+                        depth: st.travelled + t,
+                    });
+                }
+                match scatter_in_medium(scene, m, ray.at(t), ray.d, st, sampler, s) {
+                    Some(r) => {
+                        ray = r;
+                        continue;
+                    }
+                    None => return,
+                }
+            }
+        }
+        let Some(h) = hit else {
             if st.want_features && st.first.is_none() {
                 st.first = Some(Features {
                     albedo: V3::ZERO,
@@ -273,16 +296,69 @@ fn scatter(
         st.prev_delta = b.delta;
         st.bounces += 1;
         st.beta_scalar *= m.albedo().min(1.0);
-        if st.bounces > s.roulette_from {
-            // The survival probability follows the scalar albedos along the path, not
-            // the colour, so that all spaces and bands take the same decisions.
-            let q = st.beta_scalar.clamp(0.05, 0.95);
-            if rr >= q {
-                return None;
-            }
-            st.beta = st.beta / q;
-            st.beta_scalar /= q;
+        if !survives(st, s, rr) {
+            return None;
         }
     }
     Some(Ray::new(offset_origin(v.p, v.ng, b.wi), b.wi))
+}
+
+/// Russian roulette after a scattering event: `false` ends the path; survivors are
+/// reweighted. The survival probability follows the scalar albedos along the path, not
+/// the colour, so that all spaces and bands take the same decisions.
+fn survives(st: &mut PathState, s: &Settings, rr: f32) -> bool {
+    if st.bounces > s.roulette_from {
+        let q = st.beta_scalar.clamp(0.05, 0.95);
+        if rr >= q {
+            return false;
+        }
+        st.beta = st.beta / q;
+        st.beta_scalar /= q;
+    }
+    true
+}
+
+/// A scattering event at `p` in the medium for light travelling along `d`: the
+/// albedo's share survives, light is sampled (attenuated on the way, weighed by the
+/// phase function, MIS against phase sampling), and the next direction is drawn from
+/// the phase function (`None` ends the path).
+fn scatter_in_medium(
+    scene: &Scene,
+    m: &Medium,
+    p: V3,
+    d: V3,
+    st: &mut PathState,
+    sampler: &mut Sampler,
+    s: &Settings,
+) -> Option<Ray> {
+    if st.bounces >= s.max_bounces {
+        return None;
+    }
+    let (l0, l1) = sampler.next2();
+    let (l2, l3) = sampler.next2();
+    let (b0, b1) = sampler.next2();
+    let (_, rr) = sampler.next2();
+    st.beta *= m.albedo;
+    if st.beta.is_black() {
+        return None;
+    }
+    if let Some(ls) = scene.sample_light(p, V3::ZERO, [l0, l1, l2, l3]) {
+        let f = m.phase(d, ls.wi);
+        let c = if ls.pdf > 0.0 {
+            ls.value * (mis(ls.pdf, f) / ls.pdf)
+        } else {
+            ls.value
+        };
+        st.l += st.beta.times(c) * f;
+    }
+    let (wi, pdf) = m.sample_phase(d, b0, b1);
+    st.prev_p = p;
+    st.prev_pdf = pdf;
+    st.prev_delta = false;
+    st.bounces += 1;
+    st.beta_scalar *= m.albedo;
+    if !survives(st, s, rr) {
+        return None;
+    }
+    Some(Ray::new(p, wi))
 }

@@ -14,6 +14,7 @@ pub mod light;
 pub mod loader;
 pub mod material;
 pub mod math;
+pub mod medium;
 pub mod quadric;
 pub mod render;
 pub mod sampler;

@@ -99,6 +99,8 @@ pub struct Scene {
     pub emitters: Vec<Emitter>,
     pub luminaires: Vec<Luminaire>,
     pub environment: Option<Environment>,
+    /// A uniform participating medium filling the scene, if any.
+    pub medium: Option<crate::medium::Medium>,
     pub stats: SceneStats,
     /// Rendering space, dominant illuminant and output conversion.
     pub colour: Option<crate::colour::ColourSetup>,
@@ -318,8 +320,9 @@ impl Scene {
         }
     }
 
-    /// Transmittance from `p` (on a surface with normal `n`) along unit `d` over
-    /// `dist`: zero when blocked, the product of thin panes' transmittances otherwise.
+    /// Transmittance from `p` (on a surface with normal `n`, or zero in a medium) along
+    /// unit `d` over `dist`: zero when blocked, the product of thin panes'
+    /// transmittances otherwise, times the medium's `e^(−σt dist)`.
     /// Any opaque hit ends the search (no nearest-hit ordering is needed).
     pub fn transmittance(&self, p: V3, n: V3, d: V3, dist: f32) -> V3 {
         let o = offset_origin(p, n, d);
@@ -382,7 +385,10 @@ impl Scene {
                 }
             }
         });
-        through
+        match &self.medium {
+            Some(m) if !through.is_black() => through * m.transmittance(dist),
+            _ => through,
+        }
     }
 
     /// Emitted radiance leaving a hit back along `-d` (the ray direction `d`).
