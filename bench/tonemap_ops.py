@@ -50,7 +50,23 @@ CASES = [
     ("fattal", [], ["pfstmo_fattal02", "-a", "0.1", "-b", "0.85", "-g", "1", "-s", "0.5", "-d", "0"],
      "fattal, pfstmo -a .1 -b .85 -g 1 -s .5 -d 0"),
     ("pattanaik", [], ["pfstmo_pattanaik00", "--mul", "179"], "pattanaik, defaults"),
+    # pfstmo_mantiuk08 needs cd/m2 (pfsabsolute 179 1) and writes display codes through
+    # its own display model, gamma 2.2 (undone below); candela gets pfstmo's default
+    # display (lcd: 200 cd/m2 peak, 0.8 black, 60 lux, reflectivity 0.01).
+    ("mantiuk08", ["-u", "200", "--black", "0.8", "--ambient", "60"],
+     ["pfsabsolute", "179", "1", "|", "pfstmo_mantiuk08"],
+     "mantiuk08, pfstmo's lcd display"),
+    ("mantiuk08", ["-u", "200", "--black", "0.8", "--ambient", "60", "--adaptation", "1000"],
+     ["pfsabsolute", "179", "1", "|", "pfstmo_mantiuk08"],
+     "mantiuk08, lcd display, candela --adaptation 1000"),
+    ("mantiuk08", ["-u", "200", "--black", "0.8", "--ambient", "60", "--adaptation", "1000",
+                   "--saturation", "0.7"],
+     ["pfsabsolute", "179", "1", "|", "pfstmo_mantiuk08"],
+     "mantiuk08, lcd, candela --adaptation 1000 --saturation 0.7"),
 ]
+
+# pfstmo commands whose output is display codes with this gamma instead of linear values.
+PFS_GAMMA = {"pfstmo_mantiuk08": 2.2}
 
 
 def radiance_bin():
@@ -121,6 +137,8 @@ def main():
     ap.add_argument("--candela", default=None)
     ap.add_argument("--doc", action="store_true")
     ap.add_argument("--size", default="640x480")
+    ap.add_argument("--only", default=None,
+                    help="run only the cases of these candela operators (comma-separated)")
     ap.add_argument("--keep", default=None,
                     help="keep side-by-side PNGs (candela left, pfstmo right) in this folder")
     a = ap.parse_args()
@@ -133,6 +151,8 @@ def main():
     pics = render(work, radiance_bin(), size)
     rows = []
     for case, (op, extra, pfs, label) in enumerate(CASES):
+        if a.only and op not in a.only.split(","):
+            continue
         maes, lmaes, p99s, t_c, t_p = [], [], [], 0.0, 0.0
         for s, pic in pics.items():
             ours = work / f"{s}.{op}.pfm"
@@ -143,7 +163,11 @@ def main():
             theirs = work / f"{s}.{op}.pfs.pfm"
             pipe = f"pfsin {pic} | {' '.join(pfs)} | pfsout {theirs}"
             t_p += best(pipe, shell=True)
-            A, B = srgb8(read_pfm(ours)), srgb8(read_pfm(theirs))
+            lin = read_pfm(theirs)
+            g = next((v for k, v in PFS_GAMMA.items() if k in pfs), None)
+            if g is not None:
+                lin = np.power(np.clip(lin, 0, 1), g)
+            A, B = srgb8(read_pfm(ours)), srgb8(lin)
             if A.shape != B.shape:
                 sys.exit(f"{s} {op}: sizes differ {A.shape} {B.shape}")
             d = np.abs(A - B)

@@ -41,6 +41,9 @@ pub enum Operator {
     Ashikhmin,
     /// Pattanaik et al. 2000 visual adaptation, steady state (--adaptation).
     Pattanaik,
+    /// Mantiuk et al. 2008 display adaptive tone mapping (--black, --ambient,
+    /// --reflectivity, --ppd, --enhancement; peak from -u).
+    Mantiuk08,
 }
 
 /// Which constants the histogram operator uses where the paper and pcond differ.
@@ -140,7 +143,8 @@ pub struct ClassicArgs {
     #[arg(long)]
     saturation: Option<f64>,
     /// World (pattanaik: cone) adaptation luminance in cd/m² (ward94, ferwerda,
-    /// pattanaik; default: log-mean luminance).
+    /// pattanaik; default: log-mean luminance; mantiuk08: the scene adaptation at which
+    /// its contrasts are judged, default each contrast's background).
     #[arg(long)]
     adaptation: Option<f64>,
     /// Key value a (reinhard, reinhard-local; default 0.18).
@@ -176,6 +180,21 @@ pub struct ClassicArgs {
     /// Scale-selection threshold (ashikhmin; default 0.5).
     #[arg(long)]
     threshold: Option<f64>,
+    /// Display black level in cd/m² (mantiuk08; default Ldmax / Ldyn, from -u and -d).
+    #[arg(long)]
+    black: Option<f64>,
+    /// Ambient illuminance on the screen in lux (mantiuk08; default 0).
+    #[arg(long)]
+    ambient: Option<f64>,
+    /// Screen reflectivity (mantiuk08; default 0.01).
+    #[arg(long)]
+    reflectivity: Option<f64>,
+    /// Pixels per visual degree (mantiuk08; default 30).
+    #[arg(long)]
+    ppd: Option<f64>,
+    /// Contrast enhancement factor (mantiuk08; default 1).
+    #[arg(long)]
+    enhancement: Option<f64>,
 }
 
 /// Run one of the classic operators; the image and a one-line description.
@@ -262,6 +281,19 @@ fn classic(
                 ..Default::default()
             };
             (ops::pattanaik(input, &o, display)?, o.describe())
+        }
+        Operator::Mantiuk08 => {
+            let mut o = ops::Mantiuk08Options {
+                black: a.black,
+                scene_adaptation: a.adaptation,
+                saturation: sat,
+                ..Default::default()
+            };
+            o.ambient = a.ambient.unwrap_or(o.ambient);
+            o.reflectivity = a.reflectivity.unwrap_or(o.reflectivity);
+            o.pixels_per_degree = a.ppd.unwrap_or(o.pixels_per_degree);
+            o.enhancement = a.enhancement.unwrap_or(o.enhancement);
+            (ops::mantiuk08(input, &o, display)?, o.describe())
         }
     })
 }

@@ -27,6 +27,7 @@ pub mod drago;
 pub mod durand;
 pub mod fattal;
 pub mod ferwerda;
+pub mod mantiuk08;
 pub mod pattanaik;
 pub mod reinhard;
 pub mod ward94;
@@ -36,6 +37,7 @@ pub use drago::{drago, DragoOptions};
 pub use durand::{durand, DurandOptions};
 pub use fattal::{fattal, FattalOptions};
 pub use ferwerda::{ferwerda, FerwerdaOptions};
+pub use mantiuk08::{mantiuk08, Mantiuk08Options};
 pub use pattanaik::{pattanaik, pattanaik_sequence, AdaptationState, PattanaikOptions};
 pub use reinhard::{reinhard, reinhard_local, ReinhardLocalOptions, ReinhardOptions};
 pub use ward94::{ward94, Ward94Options};
@@ -526,6 +528,10 @@ mod tests {
             (
                 "pattanaik",
                 pattanaik(img, &PattanaikOptions::default(), &d),
+            ),
+            (
+                "mantiuk08",
+                mantiuk08(img, &Mantiuk08Options::default(), &d),
             ),
         ]
     }
