@@ -194,7 +194,8 @@ def main():
         f = lambda v, fmt: "-" if v is None else fmt.format(v)
         print(f"{label:45s} MAE {f(row['mae'], '{:6.2f}')}  luma MAE {f(row['lmae'], '{:6.2f}')}"
               f"  p99 max {f(row['p99'], '{:5.0f}')}  candela {row['t_candela']*1000:7.1f} ms"
-              f"  pfstmo/candela {f(row['ratio'], '{:5.2f}')}")
+              f"  pfstmo/candela {f(row['ratio'], '{:5.2f}')}"
+              f"  per scene {' '.join(f'{v:.1f}' for v in maes)}")
     if a.doc:
         write_doc(rows, size)
     shutil.rmtree(work, ignore_errors=True)
