@@ -37,6 +37,7 @@ const OPS: &[&str] = &[
     "fattal",
     "ashikhmin",
     "pattanaik",
+    "mantiuk08",
 ];
 
 #[test]
@@ -85,4 +86,34 @@ fn operator_parameters_are_checked() {
         "0.36",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // mantiuk08: a black level above the peak is refused; pfstmo's display is taken.
+    let o = candela(&[
+        "tonemap",
+        p(&src),
+        p(&out),
+        "--op",
+        "mantiuk08",
+        "--black",
+        "500",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("black"));
+    let o = candela(&[
+        "tonemap",
+        p(&src),
+        p(&out),
+        "--op",
+        "mantiuk08",
+        "-u",
+        "200",
+        "--black",
+        "0.8",
+        "--ambient",
+        "60",
+        "--adaptation",
+        "1000",
+        "--verbose",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("ambient 60 lux"));
 }

@@ -5,27 +5,29 @@
 //! units apart (§4), is chosen so that the contrasts a viewer sees on the display are
 //! as close as possible, in JND units, to those the viewer would see in the scene:
 //!
-//! - §4.1: a conditional contrast histogram `p(G | l, f)`: for every band `f` of a
+//! - §4: a conditional contrast histogram `p(G | l, f)`: for every band `f` of a
 //!   Laplacian (difference of Gaussians) decomposition of log10 luminance and every
 //!   background level `l` (the band's low-pass, in δ bins), how often each band-pass
-//!   contrast `G = k·δ` (|k| ≤ 7) occurs. Bands stop at the first one below 3 cycles
-//!   per degree.
+//!   contrast `G = k·δ` (|k| ≤ 7) occurs. Bands stop at the first one at or below 3
+//!   cycles per degree.
 //! - §3: the display, gamma-gain-offset with ambient reflection: it shows luminances
 //!   from `Lblack + k·E/π` to `Lpeak + k·E/π`; the human visual system's contrast
-//!   sensitivity is Daly's CSF, and the transducer of contrast into JND (with contrast
-//!   masking) is the one of Mantiuk et al.'s contrast processing framework.
-//! - §4.2: the node increments `d_i` (display log10 units per δ of input) minimise
+//!   sensitivity is Daly's CSF, and contrast becomes JND units through the paper's
+//!   transducer with contrast masking.
+//! - §4: the node increments `d_i` (display log10 units per δ of input) minimise
 //!   `Σ p(G | l, f) · (T(Σ d, S_display) − T(e · G, S_scene))²` subject to `d_i ≥ 0` and
 //!   `Σ d_i ≤ log10` of the display's dynamic range; the transducer is linearised at the
 //!   current solution and the quadratic program solved again until the curve stops
-//!   moving (§4.3). The brightest node lands on the display's peak.
+//!   moving (§4). The brightest node lands on the display's peak.
 //!
-//! Colour goes back by ratio with the saturation exponent. Paper values: display peak
+//! Colour goes back by ratio with the saturation exponent. Defaults: display peak
 //! from the display (100 cd/m²), black level peak / dynamic range, no ambient light
-//! (reflectivity 0.01), 30 pixels per visual degree, contrast enhancement 1,
-//! saturation 1. pfstmo_mantiuk08's default display is an LCD of 200 cd/m² with
-//! black 0.8 cd/m² in 60 lux, and it replaces the saturation exponent by the
-//! contrast-dependent correction of Mantiuk et al. 2009.
+//! (reflectivity 0.01), 30 pixels per visual degree, contrast enhancement 1 (the
+//! paper's contrast-preserving case), scene contrasts judged at their own background
+//! luminance, saturation 1. pfstmo_mantiuk08's default display is an LCD of 200 cd/m²
+//! with black 0.8 cd/m² in 60 lux; it judges every scene contrast at 1000 cd/m² and
+//! replaces the saturation exponent by the contrast-dependent correction of Mantiuk et
+//! al. 2009.
 
 use candela_image::Image;
 use rayon::prelude::*;
@@ -45,10 +47,10 @@ const X_COUNT: usize = 161;
 const G_HALF: usize = 7;
 const G_COUNT: usize = 2 * G_HALF + 1;
 /// Detection threshold of log10 contrast: band-pass values between it and δ/2 count
-/// as the smallest visible contrast instead of none (§4.1).
+/// as the smallest visible contrast instead of none (§4).
 const THRESHOLD: f64 = 0.0043;
 
-/// Parameters of [`mantiuk08`].
+/// Parameters of [`mantiuk08`]: the display model (§3) and the optimisation's (§4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mantiuk08Options {
     /// Display peak luminance, cd/m²; `None`: the display's Ldmax.
@@ -64,7 +66,7 @@ pub struct Mantiuk08Options {
     /// Contrast enhancement factor `e` on the scene's contrasts (1: preserve).
     pub enhancement: f64,
     /// Adaptation luminance (cd/m²) at which the scene's contrasts are judged; `None`:
-    /// each contrast at its own background, as §4.2 (pfstmo_mantiuk08 fixes 1000).
+    /// each contrast at its own background, as §4 (pfstmo_mantiuk08 fixes 1000).
     pub scene_adaptation: Option<f64>,
     /// Colour saturation exponent.
     pub saturation: f64,
@@ -103,7 +105,7 @@ impl Mantiuk08Options {
     }
 }
 
-/// Daly's contrast sensitivity function (the CSF of the paper's §3.2): sensitivity at
+/// Daly's contrast sensitivity function (the CSF of the paper's §3): sensitivity at
 /// spatial frequency `rho` (cycles per degree) and adaptation luminance `l` (cd/m²), for
 /// a 1 deg² field seen from 0.5 m along a cardinal orientation, peak sensitivity 250.
 pub fn csf_daly(rho: f64, l: f64) -> f64 {
@@ -128,7 +130,7 @@ pub fn csf_daly(rho: f64, l: f64) -> f64 {
 }
 
 /// The transducer of a log10 contrast `g` into JND units at sensitivity `s`, with
-/// contrast masking (§3.2; the fit of Mantiuk et al. 2006 to Foley's masking data).
+/// contrast masking, as the paper's visual model uses it (§3).
 pub fn transducer(g: f64, s: f64) -> f64 {
     let w = 10f64.powf(g.abs()) - 1.0;
     let sw = s * w;
@@ -191,7 +193,7 @@ fn gaussian_level(src: &[f32], dst: &mut [f32], tmp: &mut [f32], w: usize, step:
     });
 }
 
-/// The conditional contrast histogram of §4.1: counts indexed
+/// The conditional contrast histogram of §4: counts indexed
 /// `[band][background bin][contrast bin]`, flattened.
 #[derive(Debug, Clone)]
 pub struct ContrastHistogram {
@@ -213,7 +215,7 @@ fn x_bin(l: f64) -> usize {
 }
 
 /// Compute the conditional contrast histogram of a log10 luminance plane `log_l`
-/// (§4.1): band `f` is the difference between Gaussian levels `f` and `f + 1`,
+/// (§4): band `f` is the difference between Gaussian levels `f` and `f + 1`,
 /// binned by the coarser level's value.
 pub fn contrast_histogram(log_l: &[f32], w: usize, h: usize, ppd: f64) -> ContrastHistogram {
     let bands = band_frequencies(ppd);
@@ -465,7 +467,7 @@ impl Qp {
 }
 
 /// The display's luminance range `[Lmin, Lmax]` in cd/m², ambient reflection included
-/// (the gamma-gain-offset model of §3.1).
+/// (the gamma-gain-offset model of §3).
 fn display_range(opts: &Mantiuk08Options, display: &Display) -> (f64, f64, f64, f64) {
     let peak = opts.peak.unwrap_or(display.range.ld_max);
     let black = opts.black.unwrap_or(peak / display.range.ld_dyn);
@@ -473,7 +475,7 @@ fn display_range(opts: &Mantiuk08Options, display: &Display) -> (f64, f64, f64, 
     (peak, black, black + refl, peak + refl)
 }
 
-/// The optimal tone curve (§4.2–4.3): display log10 luminance (cd/m²) at each of the
+/// The optimal tone curve (§4): display log10 luminance (cd/m²) at each of the
 /// nodes `L_MIN + i·δ`, for a histogram and the display's range `[lo, hi]` cd/m²; the
 /// scene's contrasts are judged at `scene_adaptation` cd/m² if given, else at their
 /// background.
@@ -608,7 +610,8 @@ pub fn tone_curve(
     y
 }
 
-/// Tone-map `img` with display adaptive tone mapping.
+/// Tone-map `img` with display adaptive tone mapping (§3–4): histogram, optimal curve,
+/// the curve applied to every pixel, colour back by ratio.
 pub fn mantiuk08(img: &Image, opts: &Mantiuk08Options, display: &Display) -> Result<Image> {
     if let Some(p) = opts.peak {
         check("peak", p, 1e-3, 1e7)?;
@@ -711,6 +714,55 @@ mod tests {
         Qp::new(3).minimise(&hm, &c, 1.0, &mut x);
         for (a, b) in x.iter().zip([0.2, 0.3, 0.0]) {
             assert!((a - b).abs() < 1e-9, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn qp_meets_the_optimality_conditions() {
+        // Random positive definite problems (H = BᵀB + 0.01 I), checked against the
+        // KKT conditions: feasible, free variables share one gradient −μ, variables at
+        // zero have gradient ≥ −μ, μ ≥ 0 and μ (d − Σx) = 0.
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for (n, d) in [(5, 0.3), (30, 1.0), (30, 50.0), (60, 2.0)] {
+            let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+            let mut hm = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    hm[i * n + j] = (0..n).map(|k| b[k * n + i] * b[k * n + j]).sum::<f64>()
+                        + if i == j { 0.01 } else { 0.0 };
+                }
+            }
+            let c: Vec<f64> = (0..n).map(|_| 3.0 * rnd()).collect();
+            let mut x = vec![d / n as f64; n];
+            Qp::new(n).minimise(&hm, &c, d, &mut x);
+            let g: Vec<f64> = (0..n)
+                .map(|i| c[i] + (0..n).map(|j| hm[i * n + j] * x[j]).sum::<f64>())
+                .collect();
+            let sum: f64 = x.iter().sum();
+            assert!(
+                x.iter().all(|&v| v >= 0.0) && sum <= d + 1e-9,
+                "{n} {d}: {sum}"
+            );
+            let free: Vec<usize> = (0..n).filter(|&i| x[i] > 1e-12).collect();
+            assert!(!free.is_empty());
+            let mu = -free.iter().map(|&i| g[i]).sum::<f64>() / free.len() as f64;
+            let scale = g.iter().fold(1.0f64, |s, v| s.max(v.abs()));
+            let tol = 1e-7 * scale;
+            assert!(mu >= -tol, "{n} {d}: mu {mu}");
+            assert!(mu.abs() <= tol || (d - sum).abs() <= 1e-9, "{n} {d}: slack");
+            for i in 0..n {
+                if x[i] > 1e-12 {
+                    assert!((g[i] + mu).abs() <= tol, "{n} {d}: free {i} {}", g[i] + mu);
+                } else {
+                    assert!(g[i] + mu >= -tol, "{n} {d}: bound {i} {}", g[i] + mu);
+                }
+            }
         }
     }
 
