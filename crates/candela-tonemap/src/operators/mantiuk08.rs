@@ -27,7 +27,8 @@
 //! luminance, saturation 1. pfstmo_mantiuk08's default display is an LCD of 200 cd/m²
 //! with black 0.8 cd/m² in 60 lux; it judges every scene contrast at 1000 cd/m² and
 //! replaces the saturation exponent by the contrast-dependent correction of Mantiuk et
-//! al. 2009.
+//! al. 2009; its error terms also leave out the largest positive contrast bin (+0.7),
+//! which candela keeps (see docs/tonemap_operators.md).
 
 use candela_image::Image;
 use rayon::prelude::*;
