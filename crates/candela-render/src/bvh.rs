@@ -71,11 +71,59 @@ pub struct Node {
     pub axis: u16,
 }
 
-/// The hierarchy: nodes and the primitive order the leaves refer to.
+/// The hierarchy: nodes and the primitive order the leaves refer to. `nodes` is the
+/// binary tree as built; traversal uses `wide`, the same tree collapsed to four
+/// children per node.
 #[derive(Debug, Clone, Default)]
 pub struct Bvh {
     pub nodes: Vec<Node>,
     pub order: Vec<u32>,
+    wide: Vec<Wide>,
+}
+
+/// A node of the 4-wide hierarchy: its children's boxes as planes (so that the four
+/// slab tests are one vector loop), and per child either a node (`count` 0) or a leaf
+/// of `count` primitives from `first` in `order`. Unused slots (and empty boxes) are
+/// the point at +∞ on every axis, which no ray enters before any `t_max` (an inverted
+/// box would not do: its slabs give entry 0 and exit +∞).
+#[derive(Debug, Clone, Copy)]
+struct Wide {
+    lo: [[f32; 4]; 3],
+    hi: [[f32; 4]; 3],
+    first: [u32; 4],
+    count: [u16; 4],
+}
+
+impl Wide {
+    const EMPTY: Wide = Wide {
+        lo: [[f32::INFINITY; 4]; 3],
+        hi: [[f32::INFINITY; 4]; 3],
+        first: [0; 4],
+        count: [0; 4],
+    };
+
+    /// Entry distances of the ray into the four boxes; infinite where it misses or
+    /// enters at or after `t_max`.
+    #[inline(always)]
+    fn hit4(&self, o: [f32; 3], inv: [f32; 3], t_max: f32) -> [f32; 4] {
+        let mut near = [0f32; 4];
+        let mut far = [f32::INFINITY; 4];
+        for a in 0..3 {
+            for i in 0..4 {
+                let t0 = (self.lo[a][i] - o[a]) * inv[a];
+                let t1 = (self.hi[a][i] - o[a]) * inv[a];
+                near[i] = near[i].max(t0.min(t1));
+                far[i] = far[i].min(t0.max(t1));
+            }
+        }
+        let mut out = [f32::INFINITY; 4];
+        for i in 0..4 {
+            // Robust traversal (Ize 2013): the far bound widened by 2 ulp-ish.
+            let hit = near[i] <= far[i] * 1.000_000_5 && near[i] < t_max;
+            out[i] = if hit { near[i] } else { f32::INFINITY };
+        }
+        out
+    }
 }
 
 const BINS: usize = 16;
@@ -113,8 +161,10 @@ impl Bvh {
         let mut bvh = Bvh {
             nodes: Vec::with_capacity(2 * bounds.len() / MAX_LEAF + 1),
             order: items.iter().map(|i| i.id).collect(),
+            wide: Vec::new(),
         };
         bvh.flatten(tree);
+        bvh.wide = collapse(&bvh.nodes);
         bvh
     }
 
@@ -154,60 +204,139 @@ impl Bvh {
         mut t_max: f32,
         mut visit: impl FnMut(u32, f32) -> Option<f32>,
     ) {
-        if self.nodes.is_empty() || self.nodes[0].bounds.hit(ray, t_max).is_none() {
+        if self.wide.is_empty() {
             return;
         }
-        let mut stack = [(0u32, 0f32); 64];
+        let o = [ray.o.x, ray.o.y, ray.o.z];
+        let inv = [ray.inv_d.x, ray.inv_d.y, ray.inv_d.z];
+        // Entries: a child slot (`node · 4 + slot`) and its entry distance.
+        let mut stack = [(0u32, 0f32); 96];
         let mut sp = 0usize;
         let mut node = 0usize;
         loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                for k in 0..n.count as usize {
-                    let prim = self.order[n.index as usize + k];
-                    match visit(prim, t_max) {
-                        Some(t) => t_max = t,
-                        None => return,
+            let n = &self.wide[node];
+            let t = n.hit4(o, inv, t_max);
+            // Hit children, farthest first, so that the nearest is popped first.
+            let mut hits = [(0u32, 0f32); 4];
+            let mut k = 0;
+            for (slot, &ts) in t.iter().enumerate() {
+                if ts < f32::INFINITY {
+                    let mut j = k;
+                    while j > 0 && hits[j - 1].1 < ts {
+                        hits[j] = hits[j - 1];
+                        j -= 1;
                     }
-                }
-            } else {
-                let (a, b) = (node + 1, n.index as usize);
-                let ha = self.nodes[a].bounds.hit(ray, t_max);
-                let hb = self.nodes[b].bounds.hit(ray, t_max);
-                match (ha, hb) {
-                    (Some(ta), Some(tb)) => {
-                        let (near, far, tf) = if ta <= tb { (a, b, tb) } else { (b, a, ta) };
-                        if sp < stack.len() {
-                            stack[sp] = (far as u32, tf);
-                            sp += 1;
-                        }
-                        node = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        node = a;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = b;
-                        continue;
-                    }
-                    (None, None) => {}
+                    hits[j] = ((node * 4 + slot) as u32, ts);
+                    k += 1;
                 }
             }
-            // Pop the next subtree still nearer than the closest hit.
+            for &h in &hits[..k] {
+                if sp < stack.len() {
+                    stack[sp] = h;
+                    sp += 1;
+                }
+            }
+            // Pop the next child still nearer than the closest hit: leaves are visited
+            // here, a node becomes the next to test.
             loop {
                 if sp == 0 {
                     return;
                 }
                 sp -= 1;
-                let (next, t_entry) = stack[sp];
-                if t_entry < t_max {
-                    node = next as usize;
+                let (code, t_entry) = stack[sp];
+                if t_entry >= t_max {
+                    continue;
+                }
+                let w = &self.wide[(code >> 2) as usize];
+                let slot = (code & 3) as usize;
+                let count = w.count[slot] as usize;
+                if count == 0 {
+                    node = w.first[slot] as usize;
                     break;
+                }
+                let first = w.first[slot] as usize;
+                for &prim in &self.order[first..first + count] {
+                    match visit(prim, t_max) {
+                        Some(t) => t_max = t,
+                        None => return,
+                    }
                 }
             }
         }
+    }
+}
+
+/// The binary tree `nodes` (root first) collapsed into 4-wide nodes: each node takes
+/// the children of its binary node and keeps opening the inner child with the largest
+/// surface area until it has four (the usual surface-area greedy collapse).
+fn collapse(nodes: &[Node]) -> Vec<Wide> {
+    let mut wide = Vec::with_capacity(nodes.len() / 2 + 1);
+    if nodes.is_empty() {
+        return wide;
+    }
+    wide.push(Wide::EMPTY);
+    // A binary leaf at the root: one wide node with that leaf in its first slot.
+    if nodes[0].count > 0 {
+        fill_slot(&mut wide[0], 0, &nodes[0], 0);
+        return wide;
+    }
+    let mut pending = vec![(0usize, 0usize)]; // (wide index, binary inner node)
+    while let Some((w, b)) = pending.pop() {
+        let mut kids: Vec<usize> = vec![b + 1, nodes[b].index as usize];
+        while kids.len() < 4 {
+            let widest = kids
+                .iter()
+                .enumerate()
+                .filter(|(_, &c)| nodes[c].count == 0)
+                .max_by(|a, b| {
+                    let (x, y) = (
+                        nodes[*a.1].bounds.half_area(),
+                        nodes[*b.1].bounds.half_area(),
+                    );
+                    x.total_cmp(&y)
+                })
+                .map(|(i, _)| i);
+            let Some(i) = widest else { break };
+            let c = kids.swap_remove(i);
+            kids.push(c + 1);
+            kids.push(nodes[c].index as usize);
+        }
+        for (slot, &c) in kids.iter().enumerate() {
+            let target = if nodes[c].count == 0 {
+                wide.push(Wide::EMPTY);
+                pending.push((wide.len() - 1, c));
+                wide.len() - 1
+            } else {
+                0
+            };
+            fill_slot(&mut wide[w], slot, &nodes[c], target as u32);
+        }
+    }
+    wide
+}
+
+/// Slot `slot` of `w` for binary node `n`: a leaf, or the wide node `target`.
+fn fill_slot(w: &mut Wide, slot: usize, n: &Node, target: u32) {
+    // Inverted or NaN on some axis (NaN must count as empty).
+    let empty = (0..3).any(|a| {
+        let (lo, hi) = (n.bounds.min.axis(a), n.bounds.max.axis(a));
+        lo > hi || lo.is_nan() || hi.is_nan()
+    });
+    for a in 0..3 {
+        let (lo, hi) = if empty {
+            (f32::INFINITY, f32::INFINITY)
+        } else {
+            (n.bounds.min.axis(a), n.bounds.max.axis(a))
+        };
+        w.lo[a][slot] = lo;
+        w.hi[a][slot] = hi;
+    }
+    if n.count > 0 {
+        w.first[slot] = n.index;
+        w.count[slot] = n.count;
+    } else {
+        w.first[slot] = target;
+        w.count[slot] = 0;
     }
 }
 
@@ -354,6 +483,44 @@ mod tests {
                     let pb = b[bvh.order[n.index as usize + k] as usize];
                     assert!(pb.min.x >= n.bounds.min.x && pb.max.z <= n.bounds.max.z);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_hits_with_shrinking_t_max_match_brute_force() {
+        // Few primitives (a root with unused slots), and many, from many directions,
+        // including axis-parallel ones.
+        for n in [1usize, 2, 3, 5, 17, 2000] {
+            let b = boxes(n);
+            let bvh = Bvh::build(&b);
+            for k in 0..300 {
+                let f = k as f32;
+                let mut d = v3((f * 0.37).sin(), (f * 0.71).cos(), (f * 0.13).sin() - 0.2);
+                if k % 7 == 0 {
+                    d = v3(0.0, 0.0, if k % 2 == 0 { 1.0 } else { -1.0 });
+                }
+                let o = v3(
+                    5.0 + (f * 0.9).sin() * 8.0,
+                    5.0 + (f * 1.3).cos() * 8.0,
+                    5.0,
+                );
+                let ray = Ray::new(o, d.normalized());
+                let mut best = f32::INFINITY;
+                bvh.traverse(&ray, f32::INFINITY, |p, t| {
+                    match b[p as usize].hit(&ray, t) {
+                        Some(e) if e < t => {
+                            best = e;
+                            Some(e)
+                        }
+                        _ => Some(t),
+                    }
+                });
+                let want = b
+                    .iter()
+                    .filter_map(|x| x.hit(&ray, f32::INFINITY))
+                    .fold(f32::INFINITY, f32::min);
+                assert_eq!(best, want, "n {n}, ray {k}");
             }
         }
     }
