@@ -3,7 +3,8 @@
 #  1. equal-error speed on the demo office: rpict at the settings `rad` derives for
 #     QUALITY=MEDIUM, DETAIL=MEDIUM, VARIABILITY=HIGH, INDIRECT=2 (the usual choice for a
 #     daylit interior; printed), its RMS error against a converged reference, and the time
-#     candela render needs for the same RMS error (raw and --denoise);
+#     candela render needs for the same RMS error (raw and --denoise; sample counts
+#     double until the error is reached, then bisect three times below that);
 #  2. primary-ray throughput on a 1M-triangle height field vs rtrace -ab 0 (obj2mesh);
 #  3. BVH build of 10M triangles: time and peak memory.
 # Environment: RES (picture size, default 512), REF_SPP (reference samples/pixel, 1024),
@@ -92,20 +93,39 @@ echo "reference: candela render ${REF_SPP} spp (raw)..."
 "$CANDELA" render "$W/office.mgf" -o "$W/ref.hdr" -vf "$W/office.vf" -x "$X" -y "$Y" --spp "$REF_SPP" --seed 99 "${SKY[@]}" -q
 E_RPICT=$(rmse "$W/rpict.hdr" "$W/ref.hdr")
 echo "rpict relative RMS error of luminance: $E_RPICT"
+render_at() { # render_at SPP FLAGS...: sets T (seconds) and E (relative RMS)
+    local spp=$1; shift
+    local t0 t1
+    t0=$(now)
+    "$CANDELA" render "$W/office.mgf" -o "$W/c.hdr" -vf "$W/office.vf" -x "$X" -y "$Y" --spp "$spp" "$@" "${SKY[@]}" -q
+    t1=$(now)
+    T=$(echo "$t0 $t1" | awk '{print $2-$1}')
+    E=$(rmse "$W/c.hdr" "$W/ref.hdr")
+}
+passes() { awk -v e="$1" -v r="$E_RPICT" 'BEGIN{exit !(e <= r)}'; }
 for mode in raw denoise; do
     flag=(); [ "$mode" = denoise ] && flag=(--denoise)
-    T_EQ=""
+    T_EQ=""; SPP_EQ=""; lo=0
     for spp in 1 2 4 8 16 32 64 128 256; do
-        t0=$(now)
-        "$CANDELA" render "$W/office.mgf" -o "$W/c.hdr" -vf "$W/office.vf" -x "$X" -y "$Y" --spp "$spp" "${flag[@]}" "${SKY[@]}" -q
-        t1=$(now)
-        T=$(echo "$t0 $t1" | awk '{print $2-$1}')
-        E=$(rmse "$W/c.hdr" "$W/ref.hdr")
+        render_at "$spp" "${flag[@]}"
         echo "  candela $mode $spp spp: ${T} s, relative RMS $E"
-        if awk -v e="$E" -v r="$E_RPICT" 'BEGIN{exit !(e <= r)}'; then T_EQ=$T; break; fi
+        if passes "$E"; then T_EQ=$T; SPP_EQ=$spp; break; fi
+        lo=$spp
     done
+    # The doubling overshoots: bisect between the last failing and the first passing
+    # sample count (three steps: within an eighth of the interval).
+    if [ -n "$SPP_EQ" ] && [ "$lo" -gt 0 ]; then
+        hi=$SPP_EQ
+        for _ in 1 2 3; do
+            mid=$(( (lo + hi) / 2 ))
+            [ "$mid" -le "$lo" ] && break
+            render_at "$mid" "${flag[@]}"
+            echo "  candela $mode $mid spp: ${T} s, relative RMS $E"
+            if passes "$E"; then hi=$mid; T_EQ=$T; SPP_EQ=$mid; else lo=$mid; fi
+        done
+    fi
     if [ -n "$T_EQ" ]; then
-        echo "equal-error ratio ($mode): rpict ${T_RPICT} s / candela ${T_EQ} s = $(echo "$T_RPICT $T_EQ" | awk '{printf "%.2f", $1/$2}')x (target >= 3x)"
+        echo "equal-error ratio ($mode, $SPP_EQ spp): rpict ${T_RPICT} s / candela ${T_EQ} s = $(echo "$T_RPICT $T_EQ" | awk '{printf "%.2f", $1/$2}')x (target >= 3x)"
     else
         echo "equal-error ratio ($mode): candela did not reach rpict's error within 256 spp"
     fi
