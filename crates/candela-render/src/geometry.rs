@@ -96,7 +96,7 @@ impl Sheared {
 }
 
 /// Distance and barycentric weights of a triangle hit in `(t_min, t_max)`.
-#[inline]
+#[inline(always)]
 pub fn hit_triangle(
     r: &Ray,
     s: &Sheared,

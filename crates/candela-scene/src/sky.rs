@@ -216,8 +216,6 @@ impl Sky {
     pub fn radiance(&self, d: [f64; 3]) -> f64 {
         let cosg = (d[0] * self.sun[0] + d[1] * self.sun[1] + d[2] * self.sun[2]).clamp(-1.0, 1.0);
         let gamma = cosg.acos();
-        let zt = self.sun[2].clamp(-1.0, 1.0).acos();
-        let eta = d[2].clamp(-1.0, 1.0).acos();
         let a2 = self.zenith;
         let sky = match self.kind {
             SkyType::Clear => {
@@ -231,6 +229,9 @@ impl Sky {
             SkyType::Overcast => a2 * (1.0 + 2.0 * d[2]) / 3.0,
             SkyType::Uniform => a2,
             SkyType::Intermediate => {
+                // Zenith angles of the sun and of the direction (only this model uses them).
+                let zt = self.sun[2].clamp(-1.0, 1.0).acos();
+                let eta = d[2].clamp(-1.0, 1.0).acos();
                 a2 * (((1.35 * (5.631 - 3.59 * eta).sin() + 3.12) * (4.396 - 2.6 * zt).sin()
                     + 6.37
                     - eta)
