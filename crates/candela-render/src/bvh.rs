@@ -127,7 +127,7 @@ impl Wide {
 }
 
 const BINS: usize = 16;
-const MAX_LEAF: usize = 4;
+const MAX_LEAF: usize = 2;
 const PARALLEL_MIN: usize = 8192;
 
 /// The build tree: leaves are ranges of the partitioned item array.
