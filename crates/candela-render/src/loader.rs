@@ -137,6 +137,15 @@ fn finite3(p: [f64; 3]) -> bool {
     p.iter().all(|c| c.is_finite())
 }
 
+/// `items` with their material indices moved up by `base` (a child collector's
+/// materials appended to its parent's list).
+fn rebased<T>(mut items: Vec<T>, base: u32, material: impl Fn(&mut T) -> &mut u32) -> Vec<T> {
+    for it in &mut items {
+        *material(it) += base;
+    }
+    items
+}
+
 /// A cone as MGF gives it, in the frame of its file.
 struct LocalCone {
     p0: [f64; 3],
@@ -465,36 +474,11 @@ impl Collector {
         // The child's materials join this list.
         let base = self.materials.len() as u32;
         self.materials.extend(c.materials);
-        let shift = |mut t: Triangle| {
-            t.material += base;
-            t
-        };
         let proto = RawPrototype {
-            triangles: c.triangles.into_iter().map(shift).collect(),
-            spheres: c
-                .spheres
-                .into_iter()
-                .map(|mut s| {
-                    s.material += base;
-                    s
-                })
-                .collect(),
-            cones: c
-                .cones
-                .into_iter()
-                .map(|mut k| {
-                    k.material += base;
-                    k
-                })
-                .collect(),
-            rings: c
-                .rings
-                .into_iter()
-                .map(|mut g| {
-                    g.material += base;
-                    g
-                })
-                .collect(),
+            triangles: rebased(c.triangles, base, |t| &mut t.material),
+            spheres: rebased(c.spheres, base, |s| &mut s.material),
+            cones: rebased(c.cones, base, |k| &mut k.material),
+            rings: rebased(c.rings, base, |g| &mut g.material),
             luminaires: c.luminaires,
             faces: c.faces,
             degenerate: c.degenerate,
