@@ -397,17 +397,44 @@ def test_pfm_both_ways(tool, tmp_path, ch, endian):
         np.testing.assert_array_equal(got[..., 0], data[..., 0])
 
 
-def test_pfm_converts_to_srgb_with_colour_science(tool, tmp_path):
+def test_pfm_keeps_values_unless_conversion_is_asked_for(tool, tmp_path):
+    """PFM records no primaries: the values go out as they are (as pvalue, pfstools,
+    OpenCV and imageio write them); `--to-srgb` converts, keeping neutrals neutral
+    (Bradford, colour-science's RGB_to_RGB with the same transform)."""
     rng = np.random.default_rng([SEED, 5100])
     data = rng.random((4, 6, 3)).astype(np.float32)
     raw = write_raw(tmp_path / "in.raw", data, "rgb", colorimetry=RADIANCE)
-    run(tool, "write", "pfm", raw, tmp_path / "o.pfm")
+    run(tool, "write", "pfm", raw, tmp_path / "raw.pfm")
+    np.testing.assert_array_equal(parse_pfm((tmp_path / "raw.pfm").read_bytes())[0], data)
+    run(tool, "write", "pfm", raw, tmp_path / "o.pfm", "--to-srgb")
     arr, _, _ = parse_pfm((tmp_path / "o.pfm").read_bytes())
     want = colour.RGB_to_RGB(data.astype(np.float64), colour_space(RADIANCE), colour_space(SRGB),
-                             chromatic_adaptation_transform=None)
-    np.testing.assert_allclose(arr, want, rtol=1e-6, atol=1e-7)
-    run(tool, "write", "pfm", raw, tmp_path / "raw.pfm", "--no-convert")
-    np.testing.assert_array_equal(parse_pfm((tmp_path / "raw.pfm").read_bytes())[0], data)
+                             chromatic_adaptation_transform="Bradford")
+    np.testing.assert_allclose(arr, want, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("cat", ["bradford", "cat02", "von kries", "absolute"])
+def test_convert_primaries_adapts_the_white_like_colour_science(tool, candela_bin, tmp_path, cat):
+    """`candela convert --primaries srgb` from a Radiance-primaries image: Bradford by
+    default, `--cat` another transform, `--absolute` none; neutrals stay neutral unless
+    absolute."""
+    rng = np.random.default_rng([SEED, 5200])
+    data = rng.random((5, 7, 3)).astype(np.float32)
+    data[0, 0] = 0.5  # a neutral grey
+    raw = write_raw(tmp_path / "in.raw", data, "rgb", colorimetry=RADIANCE)
+    run(tool, "write", "exr", raw, tmp_path / "in.exr")
+    flags = ["--absolute"] if cat == "absolute" else ["--cat", cat.replace(" ", "")]
+    run(candela_bin, "convert", tmp_path / "in.exr", tmp_path / "o.pfm", "--primaries", "srgb", *flags)
+    arr, _, _ = parse_pfm((tmp_path / "o.pfm").read_bytes())
+    names = {"bradford": "Bradford", "cat02": "CAT02", "von kries": "Von Kries", "absolute": None}
+    want = colour.RGB_to_RGB(data.astype(np.float64), colour_space(RADIANCE), colour_space(SRGB),
+                             chromatic_adaptation_transform=names[cat])
+    np.testing.assert_allclose(arr, want, rtol=2e-5, atol=2e-6)
+    grey = arr[0, 0]
+    if cat == "absolute":
+        assert grey[0] > 0.55 and grey[2] < 0.48, grey
+    else:
+        np.testing.assert_allclose(grey, 0.5, rtol=1e-5)
 
 
 def test_bad_pfm_headers_are_typed_errors(tool, tmp_path):
@@ -478,7 +505,7 @@ def test_png_converts_to_srgb_and_auto_exposes(tool, tmp_path):
     run(tool, "write", "png", raw, tmp_path / "o.png", "--png16", "--auto-exposure", "--exposure", "0.5")
     ints, _ = read_png_ints(tmp_path / "o.png")
     srgb = colour.RGB_to_RGB(data.astype(np.float64), colour_space(RADIANCE), colour_space(SRGB),
-                             chromatic_adaptation_transform=None)
+                             chromatic_adaptation_transform="Bradford")
     peak = np.max(np.where(np.isfinite(srgb), srgb, 0), axis=-1).clip(min=0).ravel()
     p99 = np.percentile(peak, 99, method="inverted_cdf")  # nearest rank
     want = expected_codes(srgb, 16, k=0.5 / p99)

@@ -202,9 +202,8 @@ def render_candela(bin_path: Path, mgf: Path, out: Path, extra: list[str],
            "--spp", str(spp), "-q", *view, "--bounces", str(BOUNCES), "--seed", str(seed),
            *extra]
     subprocess.run(cmd, check=True)
-    # The picture is linear sRGB/D65 (its PRIMARIES line); taken to XYZ here with the matrix
-    # of those chromaticities (`candela convert --primaries xyz` to PFM leaves the sRGB values
-    # as they are: see docs/render_conformance.md).
+    # The picture is linear sRGB/D65 (its PRIMARIES line); the PFM holds those values
+    # unchanged and they are taken to XYZ here with the matrix of those chromaticities.
     prim = [float(x) for x in next(l for l in out.read_bytes().split(b"\n")
                                    if l.startswith(b"PRIMARIES=")).split(b"=")[1].split()]
     pfm = out.with_suffix(".pfm")

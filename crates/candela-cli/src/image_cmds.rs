@@ -8,7 +8,7 @@ use std::io::{BufRead, Read, Write};
 
 use candela_image::io::{self, Format, WriteSpec};
 use candela_image::radiance::{self, StreamEdit};
-use candela_image::{compare, stats, Channels, Colorimetry, Image};
+use candela_image::{compare, stats, Adaptation, Channels, Colorimetry, Image};
 use clap::Args;
 use serde_json::json;
 
@@ -51,9 +51,20 @@ pub struct ConvertArgs {
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=100))]
     quality: Option<u8>,
     /// Output colour channels: an RGB space name (radiance, srgb, rec2020, acescg, ...)
-    /// or xyz. A `.xyze` output defaults to xyz.
+    /// or xyz. A `.xyze` output defaults to xyz. Without it the values are written
+    /// unchanged, in the input's primaries (recorded where the format can; PFM cannot,
+    /// and its readers assume sRGB).
     #[arg(long)]
     primaries: Option<String>,
+    /// Chromatic adaptation between RGB spaces whose whites differ, so that neutrals
+    /// stay neutral (Radiance's equal-energy white to sRGB's D65, ...): bradford,
+    /// cat02, cat16, vonkries, sharp, xyz. Conversions to and from XYZ are colorimetric.
+    #[arg(long, default_value = "bradford", conflicts_with = "absolute")]
+    cat: String,
+    /// Convert without white adaptation (the same XYZ on both sides: an equal-energy
+    /// grey turns pink in sRGB).
+    #[arg(long)]
+    absolute: bool,
 }
 
 /// Options of `candela compare`.
@@ -135,6 +146,7 @@ fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
                 "height": img.height(),
                 "channels": format!("{:?}", img.channels()),
                 "colorimetry": describe_colorimetry(&img.colorimetry),
+                "colorimetry_source": d.colorimetry_source,
                 "exposure": img.exposure,
                 "photometric_scale_cd_m2": img.photometric_scale,
                 "view": img.view,
@@ -158,6 +170,7 @@ fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
         "  colorimetry    {}",
         describe_colorimetry(&img.colorimetry)
     );
+    println!("  primaries      {}", d.colorimetry_source);
     println!("  exposure       {}", img.exposure);
     println!(
         "  scale          {} cd/m² per unit Y",
@@ -221,9 +234,15 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
     )?;
     spec.auto_exposure = args.auto_exposure;
     spec.quality = args.quality;
-    if target.is_some() && spec.format == candela_image::io::Format::Pfm {
+    let adaptation = if args.absolute {
+        Adaptation::Absolute
+    } else {
+        Adaptation::Chromatic(candela_color::Cat::from_name(&args.cat)?)
+    };
+    if target.is_some_and(|t| !t.approx_eq(&Colorimetry::srgb()))
+        && spec.format == candela_image::io::Format::Pfm
+    {
         // PFM has no field for primaries: honour the explicit request and say so.
-        spec.keep_primaries = true;
         eprintln!(
             "candela convert: PFM cannot record primaries; {} holds {} values (PFM readers assume sRGB)",
             args.output.display(),
@@ -242,6 +261,7 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         let edit = StreamEdit {
             exposure: factor.unwrap_or(1.0),
             target,
+            adaptation,
             extra_header: vec![provenance],
         };
         let options = radiance::WriteOptions {
@@ -274,7 +294,7 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         if img.channels() == Channels::Y {
             bail!("a grey image has no colour channels to convert to other primaries");
         }
-        img.convert_colorimetry(t)?;
+        img.convert_colorimetry_with(t, adaptation)?;
     }
     img.header.push(provenance);
     io::write(&args.output, &img, &spec)

@@ -13,7 +13,7 @@
 //!     --half                  EXR half samples (default float)
 //!     --compression C         EXR none | rle | zips | zip | piz (default zip)
 //!     --big-endian            PFM big-endian (default little)
-//!     --no-convert            PFM: write the values without converting to sRGB
+//!     --to-srgb               PFM: convert to sRGB primaries first (default: values unchanged)
 //!     --png16                 PNG 16-bit (default 8)
 //!     --quality Q             JPEG quality 1..100 (default 90)
 //!     --exposure K            PNG/JPEG multiplier (default 1)
@@ -151,7 +151,7 @@ fn write(args: &[String]) -> Res<()> {
                 }
             }
             "--big-endian" => pfm_opts.endian = pfm::Endian::Big,
-            "--no-convert" => pfm_opts.convert_to_srgb = false,
+            "--to-srgb" => pfm_opts.convert_to_srgb = true,
             "--png16" => ldr_opts.encoding = ldr::LdrEncoding::Png16,
             "--quality" => ldr_opts.quality = value()?.parse().map_err(|e| format!("{e}"))?,
             "--exposure" => ldr_opts.exposure = value()?.parse().map_err(|e| format!("{e}"))?,

@@ -1,7 +1,9 @@
 //! The in-memory HDR image: f32 pixels with the colorimetry, photometric scale, exposure,
 //! view and provenance that make the numbers mean something physical.
 
-use candela_color::{Mat3, RgbSpace, Xy};
+pub use crate::colorimetry::{Adaptation, Colorimetry};
+
+use rayon::prelude::*;
 
 use crate::error::{ErrorKind, ImageError, Position, Result};
 
@@ -71,84 +73,6 @@ impl Channels {
             Channels::Rgb => 3,
             Channels::Rgba => 4,
             Channels::Y => 1,
-        }
-    }
-}
-
-/// What the colour channels mean: RGB with primaries and white, or CIE XYZ.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Colorimetry {
-    /// Linear RGB with these primaries (R, G, B) and white chromaticities.
-    Rgb {
-        /// Primaries (x, y) of R, G, B.
-        primaries: [Xy; 3],
-        /// White point (x, y).
-        white: Xy,
-    },
-    /// CIE 1931 XYZ (Radiance XYZE, LogLuv).
-    Xyz,
-}
-
-impl Colorimetry {
-    /// Radiance standard primaries with equal-energy white (the Radiance default).
-    pub fn radiance() -> Colorimetry {
-        Colorimetry::from_space(&RgbSpace::radiance())
-    }
-
-    /// sRGB / Rec. 709 primaries, D65 (LDR files, most OpenEXR files).
-    pub fn srgb() -> Colorimetry {
-        Colorimetry::from_space(&RgbSpace::srgb())
-    }
-
-    /// The colorimetry of a candela-color RGB space.
-    pub fn from_space(space: &RgbSpace) -> Colorimetry {
-        Colorimetry::Rgb {
-            primaries: space.primaries(),
-            white: space.white(),
-        }
-    }
-
-    /// Matrix from the colour channels to CIE XYZ.
-    pub fn to_xyz_matrix(&self) -> Result<Mat3> {
-        match self {
-            Colorimetry::Xyz => Ok(Mat3::IDENTITY),
-            Colorimetry::Rgb { primaries, white } => {
-                candela_color::rgb_space::normalised_primary_matrix(*primaries, *white).map_err(
-                    |e| {
-                        ImageError::new(
-                            ErrorKind::Malformed,
-                            format!("bad primaries: {e}"),
-                            Position::None,
-                        )
-                    },
-                )
-            }
-        }
-    }
-
-    /// The luminance row (Y per unit of each channel).
-    pub fn luminance_coefficients(&self) -> Result<[f64; 3]> {
-        Ok(self.to_xyz_matrix()?.0[1])
-    }
-
-    /// True when within 1e-4 of another colorimetry.
-    pub fn approx_eq(&self, other: &Colorimetry) -> bool {
-        match (self, other) {
-            (Colorimetry::Xyz, Colorimetry::Xyz) => true,
-            (
-                Colorimetry::Rgb {
-                    primaries: p,
-                    white: w,
-                },
-                Colorimetry::Rgb {
-                    primaries: q,
-                    white: v,
-                },
-            ) => {
-                let close = |a: Xy, b: Xy| (a[0] - b[0]).abs() < 1e-4 && (a[1] - b[1]).abs() < 1e-4;
-                p.iter().zip(q).all(|(a, b)| close(*a, *b)) && close(*w, *v)
-            }
-            _ => false,
         }
     }
 }
@@ -333,29 +257,38 @@ impl Image {
         self.exposure *= k;
     }
 
-    /// Convert the colour channels to another colorimetry (exact matrix; whites are not
-    /// adapted, so physical XYZ is preserved). Grey images are left as they are.
+    /// Convert the colour channels to `target`, keeping neutrals neutral between RGB
+    /// spaces with different whites (Bradford adaptation; see
+    /// [`crate::colorimetry`]). Grey images only take the new label.
     pub fn convert_colorimetry(&mut self, target: Colorimetry) -> Result<()> {
-        if self.channels == Channels::Y || self.colorimetry.approx_eq(&target) {
+        self.convert_colorimetry_with(target, Adaptation::default())
+    }
+
+    /// Convert the colour channels to `target` with the given white handling
+    /// ([`Adaptation::Absolute`] for the colorimetric, unadapted conversion).
+    pub fn convert_colorimetry_with(
+        &mut self,
+        target: Colorimetry,
+        adaptation: Adaptation,
+    ) -> Result<()> {
+        if self.channels == Channels::Y {
             self.colorimetry = target;
             return Ok(());
         }
-        let to_xyz = self.colorimetry.to_xyz_matrix()?;
-        let from_xyz = target.to_xyz_matrix()?.inverse().map_err(|e| {
-            ImageError::new(
-                ErrorKind::Malformed,
-                format!("bad target primaries: {e}"),
-                Position::None,
-            )
-        })?;
-        let m = from_xyz.mul(&to_xyz);
+        let Some(m) = self.colorimetry.conversion_to(&target, adaptation)? else {
+            self.colorimetry = target;
+            return Ok(());
+        };
         let c = self.channels.count();
-        for p in self.data.chunks_exact_mut(c) {
-            let v = m.apply([p[0] as f64, p[1] as f64, p[2] as f64]);
-            p[0] = v[0] as f32;
-            p[1] = v[1] as f32;
-            p[2] = v[2] as f32;
-        }
+        // Rows of many pixels per task: the matrix is cheap, the memory traffic is not.
+        self.data.par_chunks_mut(c * 4096).for_each(|block| {
+            for p in block.chunks_exact_mut(c) {
+                let v = m.apply([p[0] as f64, p[1] as f64, p[2] as f64]);
+                p[0] = v[0] as f32;
+                p[1] = v[1] as f32;
+                p[2] = v[2] as f32;
+            }
+        });
         self.colorimetry = target;
         Ok(())
     }

@@ -6,7 +6,7 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::{ErrorKind, ImageError, Position, Result};
-use crate::image::Image;
+use crate::image::{Channels, Colorimetry, Image};
 use crate::{ldr, openexr, pfm, radiance, tiff};
 
 /// The file formats.
@@ -96,6 +96,9 @@ pub struct Decoded {
     pub format: Format,
     /// The encoding inside it, for people (e.g. "32-bit_rle_rgbe, new RLE, -Y N +X M").
     pub encoding: String,
+    /// Where the colorimetry came from: the file, or the format's assumption when the
+    /// file records none (for people, e.g. "assumed: PFM records no primaries").
+    pub colorimetry_source: String,
 }
 
 /// Decode file contents of any known format.
@@ -107,7 +110,7 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
             Position::Byte(0),
         )
     })?;
-    let (image, encoding) = match format {
+    let (image, encoding, colorimetry_source) = match format {
         Format::Radiance => {
             let (image, info) = radiance::decode(bytes)?;
             let fmt = match info.format {
@@ -118,7 +121,12 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
                 .orientation
                 .resolution_line(image.width(), image.height());
             let text = format!("{fmt}, {:?} scanlines, {res}", info.encoding);
-            (image, text)
+            let source = match (info.format, info.primaries_given) {
+                (radiance::PixelFormat::Xyze, _) => "from FORMAT=32-bit_rle_xyze (CIE XYZ)",
+                (_, true) => "from the PRIMARIES line",
+                (_, false) => "assumed: no PRIMARIES line, Radiance's standard primaries",
+            };
+            (image, text, source.to_string())
         }
         Format::Tiff => {
             let (image, info) = tiff::decode(bytes)?;
@@ -129,7 +137,16 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
             if let Some(st) = info.stonits {
                 text.push_str(&format!(", STONITS {st}"));
             }
-            (image, text)
+            let source = if image.channels() == Channels::Y {
+                "none (grey: luminance only)"
+            } else if image.colorimetry == Colorimetry::Xyz {
+                "CIE XYZ (LogLuv, or XYZ primaries)"
+            } else if info.primaries.is_some() {
+                "from the PrimaryChromaticities and WhitePoint tags"
+            } else {
+                "assumed: no PrimaryChromaticities tag, Rec. 709"
+            };
+            (image, text, source.to_string())
         }
         Format::OpenExr => {
             let (image, info) = openexr::decode(bytes)?;
@@ -140,7 +157,12 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
                 info.channels.join(","),
                 info.sample_types
             );
-            (image, text)
+            let source = if info.chromaticities.is_some() {
+                "from the chromaticities attribute"
+            } else {
+                "assumed: no chromaticities attribute, Rec. 709 (the OpenEXR default)"
+            };
+            (image, text, source.to_string())
         }
         Format::Pfm => {
             let (image, info) = pfm::decode(bytes)?;
@@ -150,7 +172,8 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
                 info.endian,
                 info.scale
             );
-            (image, text)
+            let source = "assumed: PFM records no primaries, linear sRGB / Rec. 709";
+            (image, text, source.to_string())
         }
         Format::Png | Format::Jpeg => {
             let (image, info) = ldr::decode(bytes)?;
@@ -161,13 +184,23 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded> {
                 info.tag,
                 if info.alpha { ", alpha" } else { "" }
             );
-            (image, text)
+            let source = match info.tag {
+                ldr::ColourTag::Cicp => "from the cICP chunk",
+                ldr::ColourTag::Srgb => "from the sRGB chunk",
+                ldr::ColourTag::Gamma => {
+                    "from the cHRM chunk when present, else sRGB assumed (gAMA)"
+                }
+                ldr::ColourTag::IccAssumedSrgb => "assumed: ICC profile not read, sRGB",
+                ldr::ColourTag::Untagged => "assumed: no colour chunk or profile, sRGB",
+            };
+            (image, text, source.to_string())
         }
     };
     Ok(Decoded {
         image,
         format,
         encoding,
+        colorimetry_source,
     })
 }
 
@@ -199,10 +232,6 @@ pub struct WriteSpec {
     pub auto_exposure: bool,
     /// JPEG quality 1..100.
     pub quality: Option<u8>,
-    /// Write the values in the image's own primaries even where the format cannot
-    /// record them (PFM), instead of converting to sRGB, which such readers assume: for
-    /// an explicit request such as `candela convert --primaries xyz out.pfm`.
-    pub keep_primaries: bool,
 }
 
 impl WriteSpec {
@@ -351,7 +380,7 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
                 img,
                 &pfm::WriteOptions {
                     endian,
-                    convert_to_srgb: !spec.keep_primaries,
+                    convert_to_srgb: false,
                 },
             )
         }

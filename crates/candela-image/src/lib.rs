@@ -2,6 +2,7 @@
 //! exposure, view and provenance, and readers and writers for the HDR formats of the
 //! seed's "Image Representation" notes.
 
+pub mod colorimetry;
 pub mod compare;
 mod dispatch;
 pub mod error;
@@ -17,7 +18,8 @@ pub mod tiff;
 pub mod view;
 
 pub use error::{ErrorKind, ImageError, Position, Result};
-pub use image::{Channels, Colorimetry, Image, MAX_DIMENSION, MAX_PIXELS};
+pub use colorimetry::{Adaptation, Colorimetry};
+pub use image::{Channels, Image, MAX_DIMENSION, MAX_PIXELS};
 pub use view::{Projection, View, ViewType};
 
 #[cfg(test)]

@@ -18,8 +18,10 @@
 //!   (1.0 for an unexposed image). [`PfmInfo::scale`] keeps the number as read.
 //! * Colorimetry: PFM says nothing; the files in circulation (HDRShop, pbrt, Mitsuba,
 //!   OpenCV) hold linear Rec. 709 / sRGB primaries with a D65 white, so that is what
-//!   reading assumes, and writing converts to it by default
-//!   ([`WriteOptions::convert_to_srgb`]).
+//!   reading assumes. Writing stores the values unchanged, as pvalue, pfstools, OpenCV,
+//!   imageio and OpenImageIO do: a Radiance picture keeps its numbers. Converting is
+//!   an explicit request ([`WriteOptions::convert_to_srgb`], `candela convert
+//!   --primaries srgb`).
 //! * Photometric scale: PFM has none; reading leaves the Radiance default
 //!   ([`RADIANCE_SCALE`], 179 cd/m² per unit Y).
 //! * Alpha is not representable and is dropped on writing; grey images are `Pf`.
@@ -63,10 +65,9 @@ pub struct PfmInfo {
 pub struct WriteOptions {
     /// Raster byte order; little-endian by default (every current machine's order).
     pub endian: Endian,
-    /// Convert RGB/XYZ images to linear sRGB primaries first (exact matrix, no white
-    /// adaptation, as [`Image::convert_colorimetry`]), so readers that assume sRGB —
-    /// every PFM reader, and [`decode`] — see the right colours. When false, the
-    /// values are written as they are.
+    /// Convert RGB/XYZ images to linear sRGB primaries first (with the white handling
+    /// of [`Image::convert_colorimetry`]: neutrals stay neutral). False by default: the
+    /// values are written as they are, whatever their primaries.
     pub convert_to_srgb: bool,
 }
 
@@ -74,7 +75,7 @@ impl Default for WriteOptions {
     fn default() -> Self {
         WriteOptions {
             endian: Endian::Little,
-            convert_to_srgb: true,
+            convert_to_srgb: false,
         }
     }
 }
@@ -346,24 +347,25 @@ mod tests {
     }
 
     #[test]
-    fn other_colorimetries_are_converted_unless_asked_not_to() {
+    fn values_are_written_unchanged_unless_conversion_is_asked_for() {
         let mut img = test_image(4, 3, Channels::Rgba);
         img.colorimetry = Colorimetry::radiance();
         let (back, _) = decode(&encode(&img, &WriteOptions::default()).unwrap()).unwrap();
         assert_eq!(back.channels(), Channels::Rgb);
-        let mut want = img.clone();
-        want.convert_colorimetry(Colorimetry::srgb()).unwrap();
         for y in 0..3 {
             for x in 0..4 {
-                assert_eq!(back.rgb(x, y), want.rgb(x, y));
+                assert_eq!(back.rgb(x, y), img.rgb(x, y));
             }
         }
-        let raw = WriteOptions {
-            convert_to_srgb: false,
+        let to_srgb = WriteOptions {
+            convert_to_srgb: true,
             ..Default::default()
         };
-        let (back, _) = decode(&encode(&img, &raw).unwrap()).unwrap();
-        assert_eq!(back.rgb(1, 2), img.rgb(1, 2));
+        let (back, _) = decode(&encode(&img, &to_srgb).unwrap()).unwrap();
+        let mut want = img.clone();
+        want.convert_colorimetry(Colorimetry::srgb()).unwrap();
+        assert_eq!(back.rgb(1, 2), want.rgb(1, 2));
+        assert_ne!(back.rgb(1, 2), img.rgb(1, 2));
     }
 
     #[test]

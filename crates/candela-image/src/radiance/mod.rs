@@ -17,7 +17,7 @@ use scanline::{
 pub use scanline::{float_to_rgbe, rgbe_to_float};
 
 use crate::error::{ErrorKind, ImageError, Position, Result};
-use crate::image::{check_dimensions, Channels, Colorimetry, Image, RADIANCE_SCALE};
+use crate::image::{check_dimensions, Adaptation, Channels, Colorimetry, Image, RADIANCE_SCALE};
 
 /// Shortest scanline a run-length scanline can have (the format's limit, used when
 /// reading).
@@ -136,6 +136,9 @@ pub struct RadianceInfo {
     pub magic: String,
     /// Product of COLORCORR lines (per channel), 1 when absent.
     pub colorcorr: [f64; 3],
+    /// Whether a PRIMARIES line was read (otherwise an RGBE picture has Radiance's
+    /// standard primaries).
+    pub primaries_given: bool,
 }
 
 /// Parse `text` as a sequence of numbers, or None.
@@ -286,6 +289,7 @@ struct Header {
     exposure: f64,
     colorcorr: [f64; 3],
     colorimetry: Colorimetry,
+    primaries_given: bool,
     pixel_aspect: f64,
     view: Option<String>,
     lines: Vec<String>,
@@ -404,6 +408,7 @@ fn parse_header(c: &mut Cursor) -> Result<Header> {
         exposure,
         colorcorr,
         colorimetry,
+        primaries_given,
         pixel_aspect,
         view,
         lines: header,
@@ -495,6 +500,7 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, RadianceInfo)> {
             orientation,
             magic: hd.magic,
             colorcorr: hd.colorcorr,
+            primaries_given: hd.primaries_given,
         },
     ))
 }
@@ -666,8 +672,10 @@ pub fn encode(img: &Image, options: &WriteOptions) -> Result<Vec<u8>> {
 pub struct StreamEdit {
     /// Multiply pixel values by this (and record it in EXPOSURE); 1 keeps them.
     pub exposure: f64,
-    /// Convert the colour channels to this colorimetry (exact matrix, no adaptation).
+    /// Convert the colour channels to this colorimetry.
     pub target: Option<Colorimetry>,
+    /// White handling of that conversion (Bradford by default: neutrals stay neutral).
+    pub adaptation: Adaptation,
     /// Header lines to append (provenance).
     pub extra_header: Vec<String>,
 }
@@ -734,19 +742,10 @@ pub fn stream_convert<R: std::io::Read, W: std::io::Write>(
         1.0
     };
     let target = edit.target.unwrap_or(hd.colorimetry);
-    let matrix = if target.approx_eq(&hd.colorimetry) {
-        None
-    } else {
-        let to_xyz = hd.colorimetry.to_xyz_matrix()?;
-        let from_xyz = target.to_xyz_matrix()?.inverse().map_err(|e| {
-            ImageError::new(
-                ErrorKind::CannotEncode,
-                format!("bad target primaries: {e}"),
-                Position::None,
-            )
-        })?;
-        Some(from_xyz.mul(&to_xyz))
-    };
+    let matrix = hd
+        .colorimetry
+        .conversion_to(&target, edit.adaptation)
+        .map_err(|e| ImageError::new(ErrorKind::CannotEncode, e.message, Position::None))?;
     let mut lines = hd.lines.clone();
     lines.extend(edit.extra_header.iter().cloned());
     let mut out = Vec::new();
@@ -1027,6 +1026,7 @@ mod tests {
             let edit = StreamEdit {
                 exposure: 2.0,
                 target: Some(Colorimetry::Xyz),
+                adaptation: Adaptation::default(),
                 extra_header: vec!["candela convert".into()],
             };
             let mut out = Vec::new();
