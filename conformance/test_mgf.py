@@ -165,6 +165,40 @@ def test_random_scenes_match_mgfilt(candela_bin, radiance_bin, tmp_path, seed):
     assert compare(candela_bin, radiance_bin, path) > 0
 
 
+# MGF text as other tools write it: tabs and runs of blanks between words, a comment
+# whose trailing backslash continues it over the next line (which is then comment too),
+# continued entity lines, vertices re-defined after use and by reference.
+FOREIGN = (SQUARE
+           + "# exported by another tool \\\nf q0 q1 q2\n"
+           + "f\tq0  q1\t\tq2 \\\n   q3\n"
+           + "#\tempty continued comment \\\n\\\nf q3 q2 q1\n"
+           + "v q2 =\n\tp 2 2 0\nf q0 q1 q2\n"
+           + "v q1 = q3\nf q0 q1 q2\n"
+           + "v q1 =\n\tp 5 5 5\n\tn 0 0 1\nf q0 q1 q2\n")
+
+
+def test_text_written_elsewhere_matches_mgfilt(candela_bin, radiance_bin, tmp_path):
+    path = tmp_path / "foreign.mgf"
+    path.write_text(FOREIGN)
+    assert compare(candela_bin, radiance_bin, path) == 4
+
+
+def test_crlf_text_reads_as_its_lf_form(candela_bin, radiance_bin, tmp_path):
+    """CRLF line ends, continuations included. Radiance's parser only joins a line whose
+    backslash comes right before the LF, so on CRLF text it keeps a continued comment's
+    next line and passes a continued face's backslash on as a vertex name; we read CRLF
+    text as the same text with LF ends (what its writer meant), checked against
+    mgfilt on the LF form."""
+    lf, crlf = tmp_path / "lf.mgf", tmp_path / "crlf.mgf"
+    lf.write_text(FOREIGN)
+    crlf.write_bytes(FOREIGN.replace("\n", "\r\n").encode())
+    ref = faces_of(run([radiance_bin / "mgfilt", "f,v,p,xf", lf]))
+    got = faces_of(run([candela_bin, "mgf", "filter", "f,v,p", crlf]))
+    assert len(got) == len(ref) == 4
+    for a, b in zip(got, ref):
+        assert a.shape == b.shape and np.max(np.abs(a - b)) <= TOL
+
+
 def test_passthrough_with_xf_matches_mgfilt(candela_bin, radiance_bin, tmp_path):
     """Keeping xf (no transforms applied) must give mgfilt's faces too."""
     path = tmp_path / "x.mgf"
