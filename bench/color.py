@@ -4,9 +4,10 @@ N random reflectance spectra on the 1 nm 360..830 nm CMF grid under CIE D65 are
 converted to XYZ (Eq. 1, white Y = 1) by
   * colour-science, vectorised: colour.msds_to_XYZ(array, method="Integration"),
   * colour-science, per spectrum: colour.sd_to_XYZ on SpectralDistribution objects
-    (a sample of the spectra, scaled to N),
+    (the first 300 spectra),
   * candela-color: TristimulusWeights::apply_many (examples/spectra_to_xyz.rs).
-Only the conversion is timed (best of REPEATS); results are checked to agree.
+Only the conversion is timed, best of REPEATS on every side; the results of the timed
+calls are the ones checked to agree.
 Usage: python bench/color.py CANDELA_EXAMPLE [N] [REPEATS]
 """
 
@@ -56,57 +57,82 @@ def run_candela(spectra, extra_args=()):
 # each timing is a real conversion, not a cache hit.
 clear_caches = colour.utilities.CACHE_REGISTRY.clear_all_caches
 
-best = float("inf")
-for _ in range(REPEATS):
-    clear_caches()
-    t = time.perf_counter()
-    X_ref = colour.msds_to_XYZ(R, cmfs, ill, method="Integration", shape=shape) / 100.0
-    best = min(best, time.perf_counter() - t)
-colour_vec = N / best
+THREADS = os.cpu_count()
+
+
+def timed_best(fn):
+    """(best wall seconds of REPEATS calls, the last result)."""
+    best, out = float("inf"), None
+    for _ in range(REPEATS):
+        clear_caches()
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def ratios(ours, theirs):
+    """Wall ratio, and per core: colour-science runs on one core (numpy's integration is
+    not threaded), candela on THREADS."""
+    return f"{ours / theirs:.1f}x wall, {ours / theirs / THREADS:.1f}x per core"
+
+
+def worst_rel(a, b):
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12)))
+
+
+print(f"both sides: the same spectra, illuminant and grid; best of {REPEATS} runs each; "
+      f"colour-science {colour.__version__} single-threaded, candela on {THREADS} threads")
+t_vec, X_ref = timed_best(
+    lambda: colour.msds_to_XYZ(R, cmfs, ill, method="Integration", shape=shape) / 100.0)
+colour_vec = N / t_vec
 
 sample = min(N, 300)
-t = time.perf_counter()
-for i in range(sample):
+t_loop, X_loop = timed_best(lambda: np.array([
     colour.sd_to_XYZ(colour.SpectralDistribution(R[i], wl), cmfs, ill, method="Integration")
-colour_loop = sample / (time.perf_counter() - t)
+    for i in range(sample)]) / 100.0)
+colour_loop = sample / t_loop
 
 ours, X = run_candela(R)
 
-err = np.max(np.abs(X - X_ref) / np.maximum(np.abs(X_ref), 1e-12))
-print(f"A. spectra on the CMF grid: {N} x {wl.size} samples (1 nm), D65, best of {REPEATS}")
-print(f"   max relative difference candela vs colour-science: {err:.2e}")
-print(f"   colour-science vectorised (msds_to_XYZ): {colour_vec:12.0f} spectra/s")
-print(f"   colour-science per spectrum (sd_to_XYZ): {colour_loop:12.0f} spectra/s")
-print(f"   candela-color apply_many ({os.cpu_count()} cpus):  {ours:12.0f} spectra/s")
-print(f"   ratio vs colour-science vectorised: {ours / colour_vec:.1f}x (target >= 20x)")
-print(f"   ratio vs colour-science per spectrum: {ours / colour_loop:.0f}x")
-failed = err > 1e-9
+err = worst_rel(X, X_ref)
+err_loop = worst_rel(X[:sample], X_loop)
+print(f"A. spectra on the CMF grid: {N} x {wl.size} samples (1 nm), D65")
+print(f"   max relative difference vs colour-science: vectorised {err:.2e}, per spectrum {err_loop:.2e}")
+print(f"   colour-science vectorised (msds_to_XYZ, {N} spectra): {colour_vec:12.0f} spectra/s")
+print(f"   colour-science per spectrum (sd_to_XYZ, {sample} spectra): {colour_loop:12.0f} spectra/s")
+print(f"   candela-color apply_many ({N} spectra):              {ours:12.0f} spectra/s")
+print(f"   ratio vs colour-science vectorised: {ratios(ours, colour_vec)} (target >= 20x wall)")
+print(f"   ratio vs colour-science per spectrum: {ratios(ours, colour_loop)}")
+failed = err > 1e-9 or err_loop > 1e-9
 
-# B. Measured data as it usually comes: 5 nm from 380 to 780 nm. colour-science's own
-# pipeline interpolates to the 1 nm CMF grid (msds_to_XYZ on a MultiSpectralDistributions,
-# Sprague interpolation); candela folds linear interpolation into the weights. The
-# check compares against colour-science integrating our linearly interpolated data.
+# B. Measured data as it usually comes: 5 nm from 380 to 780 nm, linearly interpolated
+# to the 1 nm CMF grid with constant extrapolation on both sides: colour-science aligns
+# a MultiSpectralDistributions with its LinearInterpolator and integrates; candela folds
+# the same interpolation into its weights. The timed colour-science call is the one
+# compared. colour-science needs about a millisecond per spectrum on this path, so both
+# sides convert the same smaller set.
 wl5 = np.arange(380, 781, 5.0)
-R5 = rng.random((N, wl5.size))
-# colour-science needs about a millisecond per spectrum on this path: time a subset.
-sample5 = min(N, 2000)
-msds = colour.MultiSpectralDistributions(R5[:sample5].T, wl5)
-best5 = float("inf")
-for _ in range(2):
-    clear_caches()
-    t = time.perf_counter()
-    colour.msds_to_XYZ(msds, cmfs, ill, method="Integration")
-    best5 = min(best5, time.perf_counter() - t)
-colour5 = sample5 / best5
-R5_lin = np.array([np.interp(wl, wl5, r) for r in R5])
-X5_ref = colour.msds_to_XYZ(R5_lin, cmfs, ill, method="Integration", shape=shape) / 100.0
+N5 = min(N, 5000)
+R5 = rng.random((N5, wl5.size))
+
+
+def colour_5nm():
+    m = colour.MultiSpectralDistributions(R5.T, wl5)
+    m = m.align(shape, interpolator=colour.LinearInterpolator,
+                extrapolator_kwargs={"method": "Constant", "left": None, "right": None})
+    return colour.msds_to_XYZ(m.values.T, cmfs, ill, method="Integration", shape=shape) / 100.0
+
+
+t5, X5_ref = timed_best(colour_5nm)
+colour5 = N5 / t5
 ours5, X5 = run_candela(R5, ("380", "5", str(wl5.size)))
-err5 = np.max(np.abs(X5 - X5_ref) / np.maximum(np.abs(X5_ref), 1e-12))
-print(f"B. measured 5 nm spectra: {N} x {wl5.size} samples (380..780 nm), D65")
-print(f"   max relative difference vs colour-science on the same linear interpolation: {err5:.2e}")
-print(f"   colour-science msds_to_XYZ (interpolates to 1 nm, {sample5} spectra, caches cleared): {colour5:10.0f} spectra/s")
-print(f"   candela-color folded weights:                      {ours5:12.0f} spectra/s")
-print(f"   ratio vs colour-science: {ours5 / colour5:.1f}x (target >= 20x)")
+err5 = worst_rel(X5, X5_ref)
+print(f"B. measured 5 nm spectra: {N5} x {wl5.size} samples (380..780 nm), D65, linear interpolation")
+print(f"   max relative difference vs colour-science: {err5:.2e}")
+print(f"   colour-science align(LinearInterpolator) + msds_to_XYZ: {colour5:10.0f} spectra/s")
+print(f"   candela-color folded weights:                          {ours5:10.0f} spectra/s")
+print(f"   ratio vs colour-science: {ratios(ours5, colour5)} (target >= 20x wall)")
 failed = failed or err5 > 1e-9
 if failed:
     sys.exit("results disagree")

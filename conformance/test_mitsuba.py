@@ -277,6 +277,8 @@ def renders(candela_bin):
             out[name] = render_candela(candela_bin, mgf, tmp / f"{name}.hdr", extra,
                                        spp=SPP_CANDELA_RGB)
             times[name] = time.time() - t
+    # Wall times for the summary only (no test on timings; bench/render.sh compares speed).
+    RESULTS.append(f"{variant}: " + ", ".join(f"{k} {v:.1f} s" for k, v in times.items()))
     return out
 
 
@@ -374,11 +376,6 @@ def test_fog_matches_volpath(candela_bin, medium, tmp_path):
                    f"against each other {mean_de(parts[0], parts[1], white):.2f}")
     assert abs(dy) < 0.02 and de <= TOL_DE, f"Y {dy:+.2%}, Delta E94 {de:.2f}"
     assert wrong > TOL_DE
-
-
-def test_timing(renders):
-    t = renders["times"]
-    RESULTS.append(f"{renders['variant']}: " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items()))
 
 
 def pytest_terminal_summary_lines() -> list[str]:
