@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Radiance RGBE read+write speed against Radiance itself (same file, same run), and the
-# peak memory of streaming conversion of a 16384 x 16384 picture. Needs the conformance
+# Radiance RGBE read+write speed against Radiance itself (same file, same output
+# encoding, same run), and the peak memory of streaming conversion of a 16384 x 16384
+# picture. Needs the conformance
 # venv with pyradiance (./test.sh creates it). Prints ratios.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,18 +24,31 @@ test_picture "$OLDPWD/.venv/bin/python" in.f32
 "$RAD/pvalue" -r -df -h -H -y 4096 +x 4096 in.f32 > in.hdr
 rm in.f32
 
+# Like for like: the same file in, the same encoding out, on both sides.
+#  - RGBE -> RGBE: Radiance's pcompos (reads and writes run-length RGBE scanline by
+#    scanline, the least work any Radiance tool does on a picture) against candela
+#    convert (streaming) and the library's decode + encode of the whole picture.
+#  - RGBE -> XYZE: Radiance's ra_xyze against candela convert to .xyze (streaming).
+# Radiance's tools are single-threaded; candela uses every core, so the per-core ratio
+# (wall ratio / cores) is printed beside the wall ratio.
+THREADS=$(nproc)
+t_pcompos=$(best sh -c "'$RAD/pcompos' in.hdr 0 0 > rad.hdr")
+t_convert=$(best "$CANDELA" convert in.hdr ours.hdr)
+t_ours=$(best "$TOOL" roundtrip in.hdr ours_mem.hdr)
 t_raxyze=$(best "$RAD/ra_xyze" in.hdr rad.xyze)
-t_pvalue=$(best sh -c "'$RAD/pvalue' -h -H -df in.hdr | '$RAD/pvalue' -r -df -h -H -y 4096 +x 4096 > rt.hdr")
-t_ours=$(best "$TOOL" roundtrip in.hdr ours.hdr)
-t_convert=$(best "$CANDELA" convert in.hdr ours.xyze)
-echo "RGBE 4096x4096 read + write ($(nproc) cpus), best of 3:"
-echo "  Radiance ra_xyze RGBE -> XYZE:             ${t_raxyze} s"
-echo "  Radiance pvalue -df | pvalue -r round trip: ${t_pvalue} s"
-echo "  candela decode + encode (in memory):        ${t_ours} s"
-echo "  candela convert RGBE -> XYZE (streaming):   ${t_convert} s"
-awk -v a="$t_raxyze" -v b="$t_ours" -v c="$t_convert" -v p="$t_pvalue" 'BEGIN {
-    printf "  ratio vs ra_xyze: in memory %.2fx, streaming convert %.2fx (target >= 2x)\n", a / b, a / c
-    printf "  ratio vs pvalue round trip: %.1fx\n", p / b }'
+t_xyze=$(best "$CANDELA" convert in.hdr ours.xyze)
+cmp_rgbe=$("$RAD/pvalue" -h -H -df ours.hdr | cmp -s - <("$RAD/pvalue" -h -H -df rad.hdr) && echo same || echo DIFFERENT)
+echo "RGBE 4096x4096 read + write, best of 3; Radiance 1 thread, candela $THREADS threads:"
+echo "  RGBE -> RGBE  Radiance pcompos:                  ${t_pcompos} s"
+echo "                candela convert (streaming):       ${t_convert} s"
+echo "                candela decode + encode (memory):  ${t_ours} s"
+echo "                decoded pixels of the two outputs: $cmp_rgbe"
+echo "  RGBE -> XYZE  Radiance ra_xyze:                  ${t_raxyze} s"
+echo "                candela convert (streaming):       ${t_xyze} s"
+awk -v p="$t_pcompos" -v c="$t_convert" -v m="$t_ours" -v r="$t_raxyze" -v x="$t_xyze" -v n="$THREADS" 'BEGIN {
+    printf "  ratio RGBE -> RGBE vs pcompos: streaming %.2fx wall (%.2fx per core), in memory %.2fx wall (%.2fx per core) (target >= 2x wall)\n", p / c, p / c / n, p / m, p / m / n
+    printf "  ratio RGBE -> XYZE vs ra_xyze: streaming %.2fx wall (%.2fx per core)\n", r / x, r / x / n }'
+[ "$cmp_rgbe" = same ] || { echo "the RGBE outputs differ" >&2; exit 1; }
 
 # Streaming: a 16384 x 16384 picture (1 GiB of pixels as RGBE, 3 GiB as floats).
 "$OLDPWD/.venv/bin/python" - <<'PY'

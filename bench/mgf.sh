@@ -30,15 +30,24 @@ with open(f"{d}/spheres.mgf", "w") as f:
         f.write(f"v s{k} =\n\tp {x:.4f} {y:.4f} {z:.4f}\n\tn 0 0 1\nsph s{k} 1\nring s{k} .5 1\n")
 PY
 peak() { /usr/bin/time -f %M "$@" 2>&1 >/dev/null | tail -1; }
-echo "MGF reduction ($(nproc) cpus), best of 3; $FACES triangles, $SPHERES spheres + rings:"
+# Like for like: both sides read the same file and write the same reduced MGF (faces,
+# vertices, points, transforms kept) to a file; the outputs' face counts are compared.
+# mgfilt is single-threaded, and so is candela's parser and writer (one stream), so the
+# wall ratio is also the per-core ratio. `mgf stats` (parse + reduce, no output) is
+# printed for reference only: it does less work than mgfilt.
+echo "MGF reduction, best of 3, both sides 1 thread; $FACES triangles, $SPHERES spheres + rings:"
 for f in faces spheres; do
-    t_ref=$(best "$RB/mgfilt" f,v,p,xf "$WORK/$f.mgf")
-    t_our=$(best "$CANDELA" mgf filter f,v,p,xf "$WORK/$f.mgf")
-    t_st=$(best "$CANDELA" mgf stats "$WORK/$f.mgf")
-    m_ref=$(peak "$RB/mgfilt" f,v,p,xf "$WORK/$f.mgf")
-    m_our=$(peak "$CANDELA" mgf filter f,v,p,xf "$WORK/$f.mgf")
-    echo "  $f.mgf ($(du -h "$WORK/$f.mgf" | cut -f1)): mgfilt f,v,p,xf ${t_ref} s (${m_ref} KB peak)," \
-         "candela mgf filter f,v,p,xf ${t_our} s (${m_our} KB peak), candela mgf stats ${t_st} s"
-    awk -v a="$t_ref" -v b="$t_our" -v c="$t_st" 'BEGIN {
-        printf "    ratio filter %.2fx, stats (parse + reduce, no output) %.2fx (target >= 3x)\n", a / b, a / c }'
+    in="$WORK/$f.mgf"
+    t_ref=$(best sh -c "'$RB/mgfilt' f,v,p,xf '$in' > '$WORK/ref.mgf'")
+    t_our=$(best sh -c "'$CANDELA' mgf filter f,v,p,xf '$in' > '$WORK/our.mgf'")
+    t_st=$(best "$CANDELA" mgf stats "$in")
+    m_ref=$(peak "$RB/mgfilt" f,v,p,xf "$in")
+    m_our=$(peak "$CANDELA" mgf filter f,v,p,xf "$in")
+    n_ref=$(grep -c '^f ' "$WORK/ref.mgf" || true)
+    n_our=$(grep -c '^f ' "$WORK/our.mgf" || true)
+    echo "  $f.mgf ($(du -h "$in" | cut -f1)): mgfilt f,v,p,xf ${t_ref} s (${m_ref} KB peak, $n_ref faces out)," \
+         "candela mgf filter f,v,p,xf ${t_our} s (${m_our} KB peak, $n_our faces out); candela mgf stats ${t_st} s"
+    awk -v a="$t_ref" -v b="$t_our" 'BEGIN {
+        printf "    ratio filter vs mgfilt, same output: %.2fx (target >= 3x)\n", a / b }'
+    [ "$n_ref" = "$n_our" ] || { echo "the two outputs have different face counts" >&2; exit 1; }
 done
