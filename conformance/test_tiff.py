@@ -488,18 +488,9 @@ def test_we_read_tifffiles_files(dtype, planar, order, tiff_tool, tifffile, tmp_
     assert info["channels"] == "y"
 
 
-def test_tifffile_on_logluv(tiff_tool, tifffile, libtiff, tmp_path):
-    """tifffile decodes SGILOG only with a codec from imagecodecs; compare where it can."""
-    rng = np.random.default_rng(8)
-    xyz = random_xyz(rng, 8, 40, 1e-3, 1e3)
-    f = ours_encode(tiff_tool, tmp_path, "tfluv", xyz, "logluv32", "xyz")
-    try:
-        got = tifffile.imread(f)
-    except Exception as e:  # noqa: BLE001 - any refusal means "cannot referee"
-        pytest.skip(f"tifffile cannot decode SGILOG here ({type(e).__name__}: {e})")
-    ours, _ = ours_decode(tiff_tool, f, tmp_path)
-    assert got.shape[:2] == ours.shape[:2]
-    np.testing.assert_allclose(got.astype(np.float64).reshape(ours.shape), ours, rtol=1e-6)
+# tifffile is not a LogLuv referee: it decodes SGILOG only through a codec imagecodecs
+# does not have (2026.3.6 has none), so libtiff itself (above) and Radiance's ra_tiff
+# (below) referee the LogLuv encodings.
 
 
 # ---------------------------------------------------------------- Radiance's ra_tiff
