@@ -2,8 +2,9 @@
 //! queries of MGF scenes, with Radiance view options and an optional CIE sky.
 
 use anyhow::{bail, Result};
-use candela_image::io::WriteSpec;
+use candela_image::io::{Format, WriteSpec};
 use candela_image::view::View;
+use candela_image::{Colorimetry, Image};
 use candela_render::integrator::Settings;
 use candela_render::sensor::{luminous, read_sensors, trace_sensors, Quantity};
 use candela_render::{ColourChoice, LoadOptions, RenderOptions, Scene};
@@ -245,9 +246,15 @@ primaries with a D65 white, absolute colorimetry. Ctrl-C stops early and writes 
 pub struct RenderArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Output picture (.hdr, .exr, .pfm, .tif, ...).
+    /// Output picture (.hdr, .exr, .pfm, .tif, ...). Float formats keep colours outside
+    /// the output primaries (negative components); RGBE cannot and clips them.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Primaries of the output picture: an RGB space name (srgb, the default, radiance,
+    /// rec2020, acescg, sharp, ...) or xyz (a `.hdr` output is then XYZE, which holds
+    /// every colour). A `.xyze` output defaults to xyz.
+    #[arg(long)]
+    pub primaries: Option<String>,
     /// Most horizontal pixels (one of -x/-y shrinks to keep square pixels, as rpict).
     #[arg(short = 'x', default_value_t = 512)]
     pub x: u32,
@@ -269,9 +276,9 @@ pub struct RenderArgs {
     /// is illuminance in lux) on the surface it sees; `candela falsecolor -i` maps it.
     #[arg(short = 'i', long)]
     pub irradiance: bool,
-    /// Full spectral rendering: 41 wavelengths from 380 to 780 nm, three per pass through
-    /// the renderer, added up with the CIE 1931 colour-matching functions (the reference
-    /// for the RGB modes; 14 times the work). Not with --denoise.
+    /// Full spectral rendering: 81 wavelengths every 5 nm from 380 to 780 nm, three per
+    /// pass through the renderer, integrated with the CIE 1931 colour-matching functions
+    /// (the reference for the RGB modes; 27 times the work). Not with --denoise.
     #[arg(long)]
     pub spectral: bool,
     /// Filter the Monte Carlo noise (edge-avoiding à-trous wavelets guided by albedo,
@@ -382,6 +389,62 @@ pub fn parse_bytes(text: &str) -> std::result::Result<u64, String> {
     Ok((v * (1u64 << shift) as f64) as u64)
 }
 
+/// Write a rendered picture in the requested output primaries (sRGB when none; `.xyze`
+/// means XYZ), warning unless `quiet` when an RGBE file must clip colours outside its
+/// primaries. Returns the image as written.
+fn write_picture(
+    path: &Path,
+    mut img: Image,
+    spec: &WriteSpec,
+    primaries: Option<&str>,
+    quiet: bool,
+) -> Result<Image> {
+    let xyze = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xyze"));
+    let target = match primaries {
+        Some(p) if p.eq_ignore_ascii_case("xyz") => Some(Colorimetry::Xyz),
+        Some(p) => Some(Colorimetry::from_space(&candela_color::RgbSpace::by_name(
+            p,
+        )?)),
+        None if xyze => Some(Colorimetry::Xyz),
+        None => None,
+    };
+    if let Some(t) = target {
+        img.convert_colorimetry(t)?;
+    }
+    if spec.format == Format::Radiance && img.colorimetry != Colorimetry::Xyz && !quiet {
+        let clipped = pixels_with_negative_components(&img);
+        if clipped > 0 {
+            let share = 100.0 * clipped as f64 / (img.width() as f64 * img.height() as f64);
+            eprintln!(
+                "warning: {}: {clipped} pixels ({share:.2} %) have colours outside the output \
+                 primaries; RGBE cannot hold their negative components and clips them (their \
+                 colour shifts). Write .exr, .pfm or .tif to keep them, or --primaries xyz \
+                 for an XYZE picture.",
+                path.display()
+            );
+        }
+    }
+    candela_image::io::write(path, &img, spec)?;
+    Ok(img)
+}
+
+/// Pixels with a colour component below -1e-6 of their largest one (what RGBE clips).
+fn pixels_with_negative_components(img: &Image) -> usize {
+    let c = img.channels().count();
+    if c < 3 {
+        return 0;
+    }
+    img.data()
+        .chunks_exact(c)
+        .filter(|p| {
+            let top = p[0].max(p[1]).max(p[2]);
+            top > 0.0 && p[..3].iter().any(|&v| v < -1e-6 * top)
+        })
+        .count()
+}
+
 /// Runs `candela render`.
 pub fn run_render(a: RenderArgs) -> Result<()> {
     if a.spectral {
@@ -401,9 +464,9 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
         let mut raw = raw.clone();
         raw.header = img.header.clone();
         let path = raw_path(&a.output);
-        candela_image::io::write(&path, &raw, &spec)?;
+        write_picture(&path, raw, &spec, a.primaries.as_deref(), true)?;
     }
-    candela_image::io::write(&a.output, &img, &spec)?;
+    let img = write_picture(&a.output, img, &spec, a.primaries.as_deref(), a.quiet)?;
     if let Some(path) = &a.error_map {
         write_error_map(path, &s.rendered, w, h)?;
     }
@@ -436,7 +499,7 @@ fn options_of(a: &RenderArgs) -> Result<RenderOptions> {
     })
 }
 
-/// `candela render --spectral`: the picture as the sum over 41 wavelengths, rendered
+/// `candela render --spectral`: the picture as the integral over 81 wavelengths, rendered
 /// in rounds over every band so that Ctrl-C still writes a whole picture.
 fn run_spectral(a: RenderArgs) -> Result<()> {
     use candela_render::spectral::render_spectral;
@@ -479,13 +542,13 @@ fn run_spectral(a: RenderArgs) -> Result<()> {
         "{} --spectral",
         provenance("render", &a.scene, &opts)
     ));
-    candela_image::io::write(&a.output, &img, &spec)?;
+    let img = write_picture(&a.output, img, &spec, a.primaries.as_deref(), a.quiet)?;
     if !a.quiet {
         let secs = t0.elapsed().as_secs_f64();
         let lum = img.luminance_values()?;
         let mean = lum.iter().sum::<f64>() / lum.len() as f64 * img.cd_per_unit();
         eprintln!(
-            "wrote {} (spectral, 41 wavelengths, {} round(s){note}): {} x {}, {:.1} s ({:.2} M samples/s), mean luminance {mean:.4} cd/m^2",
+            "wrote {} (spectral, 81 wavelengths, {} round(s){note}): {} x {}, {:.1} s ({:.2} M samples/s), mean luminance {mean:.4} cd/m^2",
             a.output.display(),
             r.rounds,
             img.width(),

@@ -20,40 +20,63 @@ pub struct ColourSetup {
     bands: Option<[f64; 3]>,
 }
 
-/// Spectral sampling of the band mode: 380 to 780 nm every 10 nm (the MGF grid).
-pub const BAND_WAVELENGTHS: std::ops::RangeInclusive<u32> = 38..=78;
+/// Spectral sampling of the band mode: 380 to 780 nm every 5 nm (twice the MGF grid,
+/// so that products of spectra given every 10 nm are sampled finely enough).
+const BAND_START_NM: f64 = 380.0;
+/// Spacing of the band-mode wavelengths, nm.
+const BAND_STEP_NM: f64 = 5.0;
+/// Number of band-mode wavelengths (27 triples).
+const BAND_COUNT: usize = 81;
 
-/// The wavelength triples a spectral render is split into (41 wavelengths, the last
-/// triple padded with 0).
+/// The band-mode wavelengths, nm.
+fn band_wavelengths() -> impl Iterator<Item = f64> {
+    (0..BAND_COUNT).map(|k| BAND_START_NM + BAND_STEP_NM * k as f64)
+}
+
+/// The wavelength triples a spectral render is split into (81 wavelengths; a last
+/// partial triple would be padded with 0).
 pub fn band_triples() -> Vec<[f64; 3]> {
-    let wl: Vec<f64> = BAND_WAVELENGTHS.map(|k| k as f64 * 10.0).collect();
+    let wl: Vec<f64> = band_wavelengths().collect();
     wl.chunks(3)
         .map(|c| [c[0], *c.get(1).unwrap_or(&0.0), *c.get(2).unwrap_or(&0.0)])
         .collect()
 }
 
-/// CIE 1931 x̄ȳz̄ at a wavelength (zero for the padding wavelength 0).
+/// Integration weights of CIE 1931 x̄ȳz̄ for the band sample at `wavelength` (zero
+/// for the padding wavelength 0): ∫ hat(λ) x̄ȳz̄(λ) dλ over 380–780 nm with the tent
+/// function that is 1 at the sample and 0 at its neighbours, summed over the 1 nm CIE
+/// table. A spectrum linear between the samples then integrates exactly as on the
+/// 1 nm table, which is how the prefiltered mode and colour-science integrate the
+/// linearly interpolated MGF data; point sampling the 10 nm grid instead is off by up
+/// to 0.0012 in xy on the ColorChecker under A, D65 and F2.
 pub fn cmf_at(wavelength: f64) -> [f64; 3] {
     if wavelength <= 0.0 {
         return [0.0; 3];
     }
     let c = Observer::Cie1931TwoDegree.cmfs();
     let g = c.grid();
-    let i = ((wavelength - g.start()) / g.step()).round();
-    if i < 0.0 || i as usize >= g.len() {
-        return [0.0; 3];
+    let lo = (wavelength - BAND_STEP_NM).max(BAND_START_NM);
+    let hi =
+        (wavelength + BAND_STEP_NM).min(BAND_START_NM + BAND_STEP_NM * (BAND_COUNT - 1) as f64);
+    let mut w = [0.0; 3];
+    for (i, row) in c.table().iter().enumerate() {
+        let l = g.start() + g.step() * i as f64;
+        if l < lo - 1e-9 || l > hi + 1e-9 {
+            continue;
+        }
+        let t = 1.0 - (l - wavelength).abs() / BAND_STEP_NM;
+        for (a, v) in w.iter_mut().zip(row) {
+            *a += t * v * g.step();
+        }
     }
-    c.table()[i as usize]
+    w
 }
 
 /// Σ s(λ) ȳ(λ) over the band wavelengths: the luminance a spectrum renders with in
 /// band mode, per unit of its values.
 fn band_luminance(s: &Spectrum) -> f64 {
-    BAND_WAVELENGTHS
-        .map(|k| {
-            let l = k as f64 * 10.0;
-            s.value_at(l, candela_color::Extrapolation::Zero) * cmf_at(l)[1]
-        })
+    band_wavelengths()
+        .map(|l| s.value_at(l, candela_color::Extrapolation::Zero) * cmf_at(l)[1])
         .sum()
 }
 
@@ -242,5 +265,45 @@ impl ColourSetup {
     #[inline]
     pub fn luminance(&self, c: [f32; 3]) -> f32 {
         self.y_row[0] * c[0] + self.y_row[1] * c[1] + self.y_row[2] * c[2]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn band_weights_integrate_piecewise_linear_spectra_exactly() {
+        // A flat spectrum and a ramp are linear between the samples: the weights must
+        // give the 1 nm table's sums over 380..780 nm.
+        let c = Observer::Cie1931TwoDegree.cmfs();
+        let g = c.grid();
+        for slope in [0.0, 0.01] {
+            let f = |l: f64| 1.0 + slope * (l - 380.0);
+            let mut want = [0.0; 3];
+            for (i, row) in c.table().iter().enumerate() {
+                let l = g.start() + g.step() * i as f64;
+                if (380.0..=780.0).contains(&l) {
+                    for k in 0..3 {
+                        want[k] += f(l) * row[k] * g.step();
+                    }
+                }
+            }
+            let mut got = [0.0; 3];
+            for l in band_wavelengths() {
+                let w = cmf_at(l);
+                for k in 0..3 {
+                    got[k] += f(l) * w[k];
+                }
+            }
+            for k in 0..3 {
+                assert!(
+                    (got[k] - want[k]).abs() < 1e-9 * want[k],
+                    "{got:?} {want:?}"
+                );
+            }
+        }
+        assert_eq!(band_triples().len(), 27);
+        assert_eq!(cmf_at(0.0), [0.0; 3]);
     }
 }

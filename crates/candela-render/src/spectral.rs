@@ -1,7 +1,8 @@
-//! Full spectral rendering: the 41 wavelengths of the MGF grid (380 to 780 nm), three per
-//! run of the renderer in band mode ([`crate::colour::ColourSetup::with_bands`]), summed
-//! with the CIE 1931 colour-matching functions into XYZ and written in linear sRGB (the
-//! reference the prefiltered RGB modes of seed App. C are judged against).
+//! Full spectral rendering: 81 wavelengths every 5 nm from 380 to 780 nm (the MGF grid
+//! and its midpoints), three per run of the renderer in band mode
+//! ([`crate::colour::ColourSetup::with_bands`]), integrated with the CIE 1931
+//! colour-matching functions into XYZ ([`crate::colour::cmf_at`]) and written in linear
+//! sRGB (the reference the prefiltered RGB modes of seed App. C are judged against).
 //!
 //! The samples are taken in rounds (1/8, 1/8, 1/4 and 1/2 of them), each round over
 //! every band, so that a render stopped early still holds every wavelength: each band's
