@@ -60,7 +60,7 @@ import appc  # noqa: E402
 
 SIZE = 64
 _SCALE = float(os.environ.get("CANDELA_RENDER_SPP_SCALE", "1"))
-SPP_CANDELA = int(256 * _SCALE)        # --spectral (14 times the work of an RGB render)
+SPP_CANDELA = int(256 * _SCALE)        # --spectral (27 times the work of an RGB render)
 SPP_CANDELA_RGB = int(512 * _SCALE)    # --space sharp and the naive mode
 SPP_MITSUBA = 1024
 PARTS = 4
@@ -198,18 +198,19 @@ def read_pfm(path: Path) -> np.ndarray:
 def render_candela(bin_path: Path, mgf: Path, out: Path, extra: list[str],
                    view=VIEW, size: int = SIZE, spp: int = SPP_CANDELA,
                    seed: int = 3) -> np.ndarray:
+    # A float picture: RGBE would clip the negative sRGB components of saturated
+    # colours (render warns about it), which shifts their chromaticity.
+    out = out.with_suffix(".pfm")
     cmd = [str(bin_path), "render", str(mgf), "-o", str(out), "-x", str(size), "-y", str(size),
            "--spp", str(spp), "-q", *view, "--bounces", str(BOUNCES), "--seed", str(seed),
            *extra]
     subprocess.run(cmd, check=True)
-    # The picture is linear sRGB/D65 (its PRIMARIES line); the PFM holds those values
-    # unchanged and they are taken to XYZ here with the matrix of those chromaticities.
-    prim = [float(x) for x in next(l for l in out.read_bytes().split(b"\n")
-                                   if l.startswith(b"PRIMARIES=")).split(b"=")[1].split()]
-    pfm = out.with_suffix(".pfm")
-    subprocess.run([str(bin_path), "convert", str(out), str(pfm), "--primaries", "srgb"],
-                   check=True)
-    return read_pfm(pfm) @ rgb_to_xyz(prim).T
+    # The picture is linear sRGB/D65 (render's output primaries; PFM records none).
+    return read_pfm(out) @ rgb_to_xyz(SRGB_CHROMATICITIES).T
+
+
+# sRGB primaries and D65 white: rx ry gx gy bx by wx wy.
+SRGB_CHROMATICITIES = [0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290]
 
 
 def rgb_to_xyz(primaries) -> np.ndarray:
