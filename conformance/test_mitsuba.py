@@ -62,14 +62,18 @@ SIZE = 64
 _SCALE = float(os.environ.get("CANDELA_RENDER_SPP_SCALE", "1"))
 SPP_CANDELA = int(256 * _SCALE)        # --spectral (27 times the work of an RGB render)
 SPP_CANDELA_RGB = int(512 * _SCALE)    # --space sharp and the naive mode
-SPP_MITSUBA = 1024
-PARTS = 4
+SPP_MITSUBA = 4096    # its mean Y varies by 0.29 % between 1024-sample renders
+PARTS = 8
 BOUNCES = 8
 VIEW = ["-vp", "2", "0.3", "1.5", "-vd", "0", "1", "-0.05", "-vh", "75", "-vv", "75"]
 ED = 2000 / 0.16           # lm/m^2 of each lamp (bench/appc.py)
 EFFICACY = 179.0
 TOL_DE = 1.0
 TOL_LAMP = 0.005
+TOL_MEAN_Y = 0.003        # mean luminance of the room, or 3 sigma of the two renders' noise
+TOL_MEAN_XY = 0.002
+TOL_BLOCK_Y = 0.03        # each 8x8 block's mean luminance, or 4 sigma of its noise
+MAX_BLOCKS_OUT = 2        # of the 64 blocks
 RESULTS: list[str] = []
 
 
@@ -264,11 +268,11 @@ def renders(candela_bin):
             candela_bin, mgf, tmp / "lamp.hdr", ["--spectral"],
             ["-vp", "1", "2", "1.99", "-vd", "0", "0", "1", "-vu", "0", "1", "0",
              "-vh", "10", "-vv", "10"], 16, 4)
-        # candela: the spectral reference as two half-sample renders (seeds 1, 2: noise),
+        # candela: the spectral reference as PARTS renders of SPP/PARTS (seeds 1.., noise),
         # the default Sharp RGB mode and the naive mode (must fail).
         t = time.time()
         half = [render_candela(candela_bin, mgf, tmp / f"spectral{k}.hdr", ["--spectral"],
-                               spp=SPP_CANDELA // 2, seed=k) for k in (1, 2)]
+                               spp=SPP_CANDELA // PARTS, seed=k) for k in range(1, PARTS + 1)]
         times["spectral"] = time.time() - t
         out["spectral"] = np.mean(half, 0)
         out["spectral_parts"] = half
@@ -314,6 +318,44 @@ def test_mean_colour(renders, mode):
     RESULTS.append(f"  noise: Delta E94 of one Mitsuba quarter-render against the mean "
                    f"(worst of {PARTS}) {noise:.2f}")
     assert de <= TOL_DE, f"{mode}: mean-colour Delta E94 {de:.2f} > {TOL_DE}"
+
+
+def noise_of_mean(parts: list[np.ndarray]) -> np.ndarray:
+    """Standard error of the mean of independent renders (elementwise)."""
+    a = np.asarray(parts)
+    return a.std(0, ddof=1) / np.sqrt(len(a))
+
+
+def test_spectral_level_colour_and_blocks(renders):
+    """The spectral reference against Mitsuba's: mean Y within 0.3 %, mean xy within
+    0.002, the 8x8 blocks' mean Y within 3 % -- or within four standard errors of the
+    two renders' noise where that is larger (blocks on the mirror spheres), the noise
+    taken from the spread of Mitsuba's seeded parts and of candela's two halves."""
+    ref, img = renders["mitsuba"], renders["spectral"]
+    ym, yc = ref[..., 1].mean(), img[..., 1].mean()
+    sig_m = noise_of_mean([p[..., 1].mean() for p in renders["mitsuba_parts"]]) / ym
+    sig_c = noise_of_mean([p[..., 1].mean() for p in renders["spectral_parts"]]) / ym
+    sig = np.hypot(sig_m, sig_c)
+    tol_y = max(TOL_MEAN_Y, 3 * float(sig))
+    mc, mm = img.reshape(-1, 3).mean(0), ref.reshape(-1, 3).mean(0)
+    dxy = np.abs(mc[:2] / mc.sum() - mm[:2] / mm.sum()).max()
+    bm, bc = block_lum(ref), block_lum(img)
+    bsig = np.hypot(noise_of_mean([block_lum(p) for p in renders["mitsuba_parts"]]),
+                    noise_of_mean([block_lum(p) for p in renders["spectral_parts"]]))
+    btol = np.maximum(TOL_BLOCK_Y * bm, 4 * bsig)
+    bad = np.abs(bc - bm) > btol
+    RESULTS.append(f"spectral vs Mitsuba: mean Y {yc / ym - 1:+.2%} (allowed {tol_y:.2%}, noise "
+                   f"sigma Mitsuba {float(sig_m):.2%}, candela {float(sig_c):.2%}), mean xy {dxy:.4f}, 8x8 blocks outside their bound "
+                   f"{int(bad.sum())}/{bad.size} ({int((btol > TOL_BLOCK_Y * bm).sum())} "
+                   "bounds widened by noise)")
+    assert abs(yc / ym - 1) <= tol_y
+    assert dxy <= TOL_MEAN_XY
+    detail = [(tuple(ij), round(float(bc[tuple(ij)] / bm[tuple(ij)] - 1), 4),
+               round(float(btol[tuple(ij)] / bm[tuple(ij)]), 4)) for ij in np.argwhere(bad)]
+    # Caustics off the mirror spheres make the noise heavy-tailed (sparkles on the
+    # ceiling even at 2048 samples), which the spread of eight parts underestimates:
+    # at most two blocks may lie outside their bound.
+    assert bad.sum() <= MAX_BLOCKS_OUT, f"blocks (index, dY, allowed): {detail}"
 
 
 @pytest.mark.parametrize("wrong", ["naive", "dimmed"])
