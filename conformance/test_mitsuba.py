@@ -23,9 +23,9 @@ The room (both lamps on) is built twice: as MGF for `candela render` (bench/appc
   after the camera ray; Mitsuba counts the emitter hit as depth 1);
 * film: `hdrfilm` in XYZ (CIE 1931, Y in the same units as candela's).
 
-candela renders the MGF file `--spectral` (the reference mode, 41 wavelengths) and in its
+candela renders the MGF file `--spectral` (the reference mode, 81 wavelengths) and in its
 default RGB mode (`--space sharp`, prefiltered for the lamps' flux-weighted mix);
-both are converted to XYZ (`candela convert --primaries xyz`).
+both are written as PFM (float, linear sRGB) and taken to XYZ here.
 
 The same room filled with a participating medium (`candela render --medium`) is compared
 with Mitsuba's `volpath` integrator and its `homogeneous` medium (`test_fog_matches_volpath`).
@@ -38,8 +38,8 @@ candela's spectral picture dimmed by 10 %. The luminance of one lamp seen direct
 agree within 0.5 % (units). Per-8x8-block mean luminance differences are printed in the
 summary, not asserted (the blocks on the mirror spheres differ in sampling noise).
 
-Mitsuba is in requirements.txt, so test.sh installs it and CI runs this test (about 70 s on
-the 2 cores here, 30 s of it candela's spectral render); where `import mitsuba` fails the
+Mitsuba is in requirements.txt, so test.sh installs it and CI runs this test (about 2 min on
+the 2 cores here: 55 s of candela's spectral render, 30 s of Mitsuba's 4096 samples); where `import mitsuba` fails the
 test skips with the reason.
 """
 from __future__ import annotations
