@@ -113,13 +113,14 @@ def scene(lights: str) -> str:
 
 
 def render(mgf: Path, out: Path, size: int, spp: int, extra: list[str]) -> np.ndarray:
-    cmd = [CANDELA, "render", str(mgf), "-o", str(out), "-x", str(size), "-y", str(size),
+    # XYZ in a float file: RGBE would clip the negative components of saturated colours.
+    out = out.with_suffix(".pfm")
+    cmd = [CANDELA, "render", str(mgf), "-o", str(out), "--primaries", "xyz",
+           "-x", str(size), "-y", str(size),
            "--spp", str(spp), "-q", "-vp", "2", "0.3", "1.5", "-vd", "0", "1", "-0.05",
            "-vh", "75", "-vv", "75", "--bounces", "8", "--seed", "3", *extra]
     subprocess.run(cmd, check=True)
-    pfm = out.with_suffix(".pfm")
-    subprocess.run([CANDELA, "convert", str(out), str(pfm), "--primaries", "xyz"], check=True)
-    b = pfm.read_bytes()
+    b = out.read_bytes()
     parts = b.split(b"\n", 3)
     w, h = map(int, parts[1].split())
     scale = float(parts[2])
