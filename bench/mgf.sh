@@ -32,10 +32,11 @@ PY
 peak() { /usr/bin/time -f %M "$@" 2>&1 >/dev/null | tail -1; }
 # Like for like: both sides read the same file and write the same reduced MGF (faces,
 # vertices, points, transforms kept) to a file; the outputs' face counts are compared.
-# mgfilt is single-threaded, and so is candela's parser and writer (one stream), so the
-# wall ratio is also the per-core ratio. `mgf stats` (parse + reduce, no output) is
-# printed for reference only: it does less work than mgfilt.
-echo "MGF reduction, best of 3, both sides 1 thread; $FACES triangles, $SPHERES spheres + rings:"
+# mgfilt is single-threaded; candela runs two threads (a read-ahead thread that reads,
+# joins and splits lines, and the parser that handles them), so the per-core ratio is
+# half the wall ratio. `mgf stats` (parse + reduce, no output) is printed for reference
+# only: it does less work than mgfilt.
+echo "MGF reduction, best of 3, mgfilt 1 thread, candela 2 threads; $FACES triangles, $SPHERES spheres + rings:"
 for f in faces spheres; do
     in="$WORK/$f.mgf"
     t_ref=$(best sh -c "'$RB/mgfilt' f,v,p,xf '$in' > '$WORK/ref.mgf'")
@@ -48,6 +49,6 @@ for f in faces spheres; do
     echo "  $f.mgf ($(du -h "$in" | cut -f1)): mgfilt f,v,p,xf ${t_ref} s (${m_ref} KB peak, $n_ref faces out)," \
          "candela mgf filter f,v,p,xf ${t_our} s (${m_our} KB peak, $n_our faces out); candela mgf stats ${t_st} s"
     awk -v a="$t_ref" -v b="$t_our" 'BEGIN {
-        printf "    ratio filter vs mgfilt, same output: %.2fx (target >= 3x)\n", a / b }'
+        printf "    ratio filter vs mgfilt, same output: %.2fx wall (target >= 3x), %.2fx per core\n", a / b, a / b / 2 }'
     [ "$n_ref" = "$n_our" ] || { echo "the two outputs have different face counts" >&2; exit 1; }
 done
