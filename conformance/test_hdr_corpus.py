@@ -75,36 +75,21 @@ DWA_MAX_ULPS = 16
 RADIANCE_PRIMARIES = (0.640, 0.330, 0.290, 0.600, 0.150, 0.060, 1 / 3, 1 / 3)
 REC709_D65 = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290)
 
-_YC = "OpenEXR header uses a feature not supported: channel subsampling not supported yet"
-_NO_RGB = "no readable image in the OpenEXR file (part 0: no R G B or Y channels (channels: {}))"
 
 # Read by the referee, refused by Candela today: Candela's exact error message.
 XFAIL = {
-    # Luminance/chroma (Y RY BY, chroma sub-sampled 2x2): being implemented.
-    "openexr/Chromaticities_Rec709_YC.exr": _YC,
-    "openexr/Chromaticities_XYZ_YC.exr": _YC,
-    "openexr/LuminanceChroma_Flowers.exr": _YC,
-    # Some of R G B only, or none: the referee is what OpenEXR's RGBA interface makes of
-    # them, the missing colour channels 0 (see exr_reference).
-    "openexr/WideFloatRange.exr": _NO_RGB.format("G"),
-    "openexr/website_sample.exr": _NO_RGB.format("G Z"),
-    "openexr/oiio_single_channel_r.exr": _NO_RGB.format("R"),
-    "openexr/oiio_rgonly.exr": _NO_RGB.format("G R"),
+    # Luminance/chroma with B44 compression: the `exr` crate's B44 decoder miscounts
+    # sub-sampled channels (the ZIP/PIZ/PXR24/... luminance/chroma files are read).
+    "openexr/LuminanceChroma_Flowers.exr":
+        "OpenEXR part 0 is B44-compressed with the sub-sampled channel 'BY', which this reader "
+        "cannot decode; re-save it with ZIP or PIZ compression, e.g. `oiiotool in.exr "
+        "--compression zip -o out.exr`",
     # OpenEXR's own tests of a wrong `type` attribute: OpenEXR reads each as the flat
     # image it is.
     "openexr/scanline_with_deepscanline_type.exr":
         "OpenEXR header uses a feature not supported: deep data not supported yet",
     "openexr/tiled_with_scanlineimage_type.exr":
         "invalid OpenEXR pixel block: compressed ZIP16 data (invalid: zlib-compressed data malformed)",
-    # Float TIFF as other programs write it: compressed, with predictors, tiled.
-    "tiff/caspian.tif": "compression 32946 (Deflate) is not supported at byte 295898",
-    "tiff/test_float64_predictor2_le_lzw.tif": "predictor 2 is not supported at byte 130",
-    "tiff/test_float64_predictor2_be_lzw.tif": "predictor 2 is not supported at byte 130",
-    "tiff/image-rs_scale.hdr.tiff": "predictor 3 is not supported at byte 556",
-    "tiff/mdl_test_pt_rgb_fp.tif": "compression 5 (LZW) is not supported at byte 8794",
-    "tiff/mdl_export_of_test_dds_r32f.dds.tif": "predictor 3 is not supported at byte 154",
-    "tiff/oiio_unpremult.tif": "predictor 3 is not supported at byte 154",
-    "tiff/oiio_check1.tif": "tiled TIFF images are not supported (only strips) at byte 166",
 }
 
 # Read by no referee: what Candela's error must say (besides the file name).

@@ -225,8 +225,9 @@ pub struct WriteSpec {
     pub format: Format,
     /// Format-specific compression / encoding name: Radiance `rle`, `flat`, `old`; TIFF
     /// `logluv` (32-bit, default), `logluv24`, `logl16`, `float`, `half`, `uint16`,
-    /// `uint8`; OpenEXR `[float-|half-]zip|piz|rle|zips|none`; PFM `little`, `big`;
-    /// PNG `8`, `16`.
+    /// `uint8` (`float`, `uint16` and `uint8` also as `float-deflate`, `float-zip`,
+    /// `float-lzw` and so on: compressed, with a predictor); OpenEXR
+    /// `[float-|half-]zip|piz|rle|zips|none`; PFM `little`, `big`; PNG `8`, `16`.
     pub compression: Option<String>,
     /// LDR output: scale so the 99th percentile of max(R, G, B) is 1 first.
     pub auto_exposure: bool,
@@ -305,6 +306,11 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
         Format::Tiff => {
             use tiff::TiffEncoding as E;
             let grey = img.channels() == crate::image::Channels::Y;
+            let (comp, compression) = match comp.and_then(|c| c.rsplit_once('-')) {
+                Some((e, "deflate" | "zip")) => (Some(e), Some(tiff::Compression::Deflate)),
+                Some((e, "lzw")) => (Some(e), Some(tiff::Compression::Lzw)),
+                _ => (comp, None),
+            };
             let encoding = match comp {
                 None if grey => E::LogL16,
                 None | Some("logluv") | Some("logluv32") | Some("sgilog") => E::LogLuv32,
@@ -318,7 +324,7 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
                     return Err(bad_compression(
                         spec.format,
                         other,
-                        "logluv, logluv24, logl16, float, half, uint16, uint8",
+                        "logluv, logluv24, logl16, float, half, uint16, uint8; float-deflate, float-lzw",
                     ))
                 }
             };
@@ -326,6 +332,7 @@ pub fn encode(img: &Image, spec: &WriteSpec) -> Result<Vec<u8>> {
                 img,
                 &tiff::TiffWriteOptions {
                     encoding,
+                    compression,
                     ..Default::default()
                 },
             )

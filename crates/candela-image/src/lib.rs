@@ -17,8 +17,8 @@ pub mod stats;
 pub mod tiff;
 pub mod view;
 
-pub use error::{ErrorKind, ImageError, Position, Result};
 pub use colorimetry::{Adaptation, Colorimetry};
+pub use error::{ErrorKind, ImageError, Position, Result};
 pub use image::{Channels, Image, MAX_DIMENSION, MAX_PIXELS};
 pub use view::{Projection, View, ViewType};
 
