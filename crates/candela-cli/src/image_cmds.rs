@@ -34,8 +34,9 @@ pub struct ConvertArgs {
     #[arg(long)]
     format: Option<String>,
     /// Format-specific encoding: Radiance rle|flat|old; TIFF logluv|logluv24|logl16|float|
-    /// half|uint16|uint8; OpenEXR [float-|half-]zip|piz|rle|zips|none; PFM little|big;
-    /// PNG 8|16.
+    /// half|uint16|uint8, and float|uint16|uint8 with -deflate (or -zip) or -lzw for a
+    /// compressed file with a predictor (float-deflate, uint16-lzw, ...); OpenEXR
+    /// [float-|half-]zip|piz|rle|zips|none; PFM little|big; PNG 8|16.
     #[arg(long)]
     compression: Option<String>,
     /// Multiply pixel values by this factor (recorded as EXPOSURE).
