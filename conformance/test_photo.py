@@ -4,17 +4,27 @@ recovery and exposure alignment on the same simulated brackets.
 Brackets are made here with numpy, independently of candela's own simulator: a
 procedural HDR scene (sky, sun, shadowed interior with a black cavity, irregular
 coloured patches; about six orders of magnitude) photographed through a known response
-(gamma 2.2, sRGB, an S-curve, different curves per channel) at eight exposures two
-stops apart from 1/4000 s to 4 s, with photon noise (20000 e- full well), read noise
-(4 e-), 8-bit quantisation, saved as PNG (and one set as JPEG, quality 95) with a
-`file seconds` list. The error measure is the scale-invariant log-luminance RMS error
-against the true scene: the RMS of ln Y - ln Y_true after removing its mean (a
-self-calibrated merge has no absolute scale; OpenCV's neither).
+with photon noise (20000 e- full well), read noise (4 e-) and 8-bit quantisation, saved
+as PNG (one class as JPEG, quality 95) with a `file seconds` list. The error measure is
+the scale-invariant log-luminance RMS error against the true scene over every pixel: the
+RMS of ln Y - ln Y_true after removing its mean (a self-calibrated merge has no absolute
+scale; OpenCV's neither).
+
+Camera classes: gamma 2.2; sRGB; a film-like S-curve (gamma 2.2, then a tanh shoulder
+and toe of contrast 2.5) and a strong one (contrast 4); different curves per channel
+(gamma 1.8, sRGB, gamma 2.6); sRGB through JPEG. Spacings: two stops (eight exposures,
+1/4000 s to 4 s) and one stop (fifteen, 1/4096 s to 4 s), both covering the scene; for
+the S-curves also seven exposures two stops apart ending at 1 s, where the shadows are
+underexposed.
 
 Checks:
-* ``candela merge`` (Mitsunaga-Nayar response, recovered) has a lower error than
-  OpenCV's CalibrateDebevec+MergeDebevec and CalibrateRobertson+MergeRobertson on
-  every set;
+* ``candela merge`` with its default response recovery has an error no larger than the
+  best of OpenCV's CalibrateDebevec+MergeDebevec (70 samples and lambda 10, the
+  defaults, or 300 samples and lambda 3) and
+  CalibrateRobertson+MergeRobertson (30 iterations/0.01, 100/1e-4) on every class and
+  spacing;
+* over the whole matrix, candela's error is on (geometric) average at most 0.8 of
+  OpenCV's best, and every case of the matrix was measured;
 * with random shifts of up to 30 pixels, candela's alignment (median threshold
   bitmaps) is at least as exact as OpenCV's AlignMTB, and the aligned merge is
   better than OpenCV's AlignMTB + Debevec pipeline.
@@ -35,7 +45,14 @@ PIL_Image = pytest.importorskip("PIL.Image")
 
 W, H = 320, 240
 TIMES = [1 / 4000, 1 / 1000, 1 / 250, 1 / 60, 1 / 15, 1 / 4, 1.0, 4.0]
+SPACINGS = {
+    "2-stop": TIMES,
+    "1-stop": [2.0**k / 4096 for k in range(15)],
+    "2-stop-to-1s": TIMES[:-1],
+}
 RESULTS: list[str] = []
+# (class, spacing) -> (candela error, OpenCV's best error)
+MATRIX: dict[tuple[str, str], tuple[float, float]] = {}
 
 
 def srgb_oetf(s):
@@ -47,8 +64,8 @@ def curve(name):
         return lambda s: np.power(s, 1 / 2.2)
     if name == "srgb":
         return srgb_oetf
-    if name == "s-curve":
-        c = 2.5
+    if name in ("s-curve", "s-curve-strong"):
+        c = 2.5 if name == "s-curve" else 4.0
         t = lambda v: np.tanh(c * (v - 0.5))  # noqa: E731
         return lambda s: (t(np.power(s, 1 / 2.2)) - t(0.0)) / (t(1.0) - t(0.0))
     if name == "gamma1.8":
@@ -93,12 +110,12 @@ def scene(u, v):
     return out
 
 
-def photograph(curves, seed, shifts, rng):
+def photograph(curves, seed, shifts, rng, times=TIMES):
     """8-bit frames (list of (H, W, 3) uint8 RGB) and the truth at reference coordinates."""
     yy, xx = np.mgrid[0:H, 0:W].astype(float) + 0.5
     truth = scene(xx, yy)
     frames = []
-    for q, t in enumerate(TIMES):
+    for q, t in enumerate(times):
         dx, dy = shifts[q]
         e = scene(xx + dx, yy + dy)
         electrons = np.minimum(e * t, 4.0) * 20000
@@ -109,7 +126,7 @@ def photograph(curves, seed, shifts, rng):
     return frames, truth
 
 
-def save_set(d: Path, frames, ext):
+def save_set(d: Path, frames, ext, times=TIMES):
     lines = []
     for q, f in enumerate(frames):
         name = f"f{q}.{ext}"
@@ -118,7 +135,7 @@ def save_set(d: Path, frames, ext):
             img.save(d / name, quality=95)
         else:
             img.save(d / name)
-        lines.append(f"{name} {TIMES[q]!r}")
+        lines.append(f"{name} {times[q]!r}")
     (d / "list.txt").write_text("\n".join(lines) + "\n")
     return d / "list.txt", [d / f"f{q}.{ext}" for q in range(len(frames))]
 
@@ -170,41 +187,61 @@ def opencv_load(paths):
     return [cv2.imread(str(p), cv2.IMREAD_COLOR) for p in paths]
 
 
-def opencv_merges(images):
-    t = np.array(TIMES, dtype=np.float32)
+# OpenCV's calibrations with reasonable settings: (samples, lambda, random) for
+# CalibrateDebevec (the default is 70, 10, False), (max_iter, threshold) for
+# CalibrateRobertson (the default is 30, 0.01).
+DEBEVEC_SETTINGS = [(70, 10.0, False), (300, 3.0, False)]
+ROBERTSON_SETTINGS = [(30, 0.01), (100, 1e-4)]
+
+
+def opencv_merges(images, times=TIMES):
+    """OpenCV's merges, by name, with each calibration setting."""
+    t = np.array(times, dtype=np.float32)
     out = {}
-    rd = cv2.createCalibrateDebevec().process(images, t)
-    out["OpenCV Debevec"] = cv2.createMergeDebevec().process(images, t, rd)[..., ::-1]
-    rr = cv2.createCalibrateRobertson().process(images, t)
-    out["OpenCV Robertson"] = cv2.createMergeRobertson().process(images, t, rr)[..., ::-1]
+    for samples, lam, rnd in DEBEVEC_SETTINGS:
+        rd = cv2.createCalibrateDebevec(samples, lam, rnd).process(images, t)
+        img = cv2.createMergeDebevec().process(images, t, rd)[..., ::-1]
+        out[f"Debevec({samples},{lam:g})"] = img
+    for iters, threshold in ROBERTSON_SETTINGS:
+        rr = cv2.createCalibrateRobertson(iters, threshold).process(images, t)
+        img = cv2.createMergeRobertson().process(images, t, rr)[..., ::-1]
+        out[f"Robertson({iters},{threshold:g})"] = img
     return out
 
 
-CASES = {
-    "gamma2.2-png": (["gamma2.2"] * 3, "png"),
-    "srgb-png": (["srgb"] * 3, "png"),
-    "s-curve-png": (["s-curve"] * 3, "png"),
-    "per-channel-png": (["gamma1.8", "srgb", "gamma2.6"], "png"),
+CLASSES = {
+    "gamma2.2": (["gamma2.2"] * 3, "png"),
+    "srgb": (["srgb"] * 3, "png"),
+    "s-curve": (["s-curve"] * 3, "png"),
+    "s-curve-strong": (["s-curve-strong"] * 3, "png"),
+    "per-channel": (["gamma1.8", "srgb", "gamma2.6"], "png"),
     "srgb-jpeg": (["srgb"] * 3, "jpg"),
 }
+CASES = [(c, sp) for c in CLASSES for sp in ("2-stop", "1-stop")] + [
+    ("s-curve", "2-stop-to-1s"),
+    ("s-curve-strong", "2-stop-to-1s"),
+]
 
 
-@pytest.mark.parametrize("case", list(CASES))
-def test_merge_beats_opencv(candela_bin, tmp_path, case):
-    names, ext = CASES[case]
-    rng = np.random.default_rng(zlib.crc32(case.encode()))
-    frames, truth = photograph([curve(n) for n in names], 1, [(0, 0)] * len(TIMES), rng)
-    list_path, paths = save_set(tmp_path, frames, ext)
+@pytest.mark.parametrize("case,spacing", CASES)
+def test_merge_beats_opencv(candela_bin, tmp_path, case, spacing):
+    names, ext = CLASSES[case]
+    times = SPACINGS[spacing]
+    rng = np.random.default_rng(zlib.crc32(f"{case}/{spacing}".encode()))
+    frames, truth = photograph([curve(n) for n in names], 1, [(0, 0)] * len(times), rng, times)
+    list_path, paths = save_set(tmp_path, frames, ext, times)
     ours, _ = candela_merge(candela_bin, tmp_path, list_path, "--no-align")
     errors = {"candela": log_rms(ours, truth)}
-    for name, img in opencv_merges(opencv_load(paths)).items():
+    for name, img in opencv_merges(opencv_load(paths), times).items():
         errors[name] = log_rms(img.astype(np.float64), truth)
-    line = f"{case:16} log-lum RMS: " + ", ".join(f"{k} {v:.4f}" for k, v in errors.items())
+    best = min((v, k) for k, v in errors.items() if k != "candela")
+    MATRIX[(case, spacing)] = (errors["candela"], best[0])
+    line = (f"{case:15} {spacing:12} log-lum RMS: candela {errors['candela']:.4f}, "
+            f"best OpenCV {best[0]:.4f} ({best[1]}); "
+            + ", ".join(f"{k} {v:.4f}" for k, v in errors.items() if k != "candela"))
     RESULTS.append(line)
     print(line)
-    for name, e in errors.items():
-        if name != "candela":
-            assert errors["candela"] < e, line
+    assert errors["candela"] <= best[0], line
 
 
 def test_alignment_at_least_as_exact_as_opencv(candela_bin, tmp_path):
@@ -245,8 +282,15 @@ def test_alignment_at_least_as_exact_as_opencv(candela_bin, tmp_path):
 
 
 def test_zz_summary():
-    """Print the collected numbers at the end of the run."""
+    """The whole matrix was measured, and candela's margin over it: the geometric mean of
+    candela's error over OpenCV's best is at most 0.8 (printed with the table)."""
     print("\nHDR photography vs OpenCV " + cv2.__version__)
     for line in RESULTS:
         print("  " + line)
-    assert RESULTS
+    missing = [c for c in CASES if c not in MATRIX]
+    assert not missing, f"cases not measured (run the whole file): {missing}"
+    ratios = np.array([ours / best for ours, best in MATRIX.values()])
+    assert np.all(np.isfinite(ratios)) and np.all(ratios > 0), ratios
+    mean = float(np.exp(np.mean(np.log(ratios))))
+    print(f"  candela / best OpenCV: geometric mean {mean:.3f}, worst {ratios.max():.3f}")
+    assert mean <= 0.8, f"geometric mean ratio {mean:.3f}"

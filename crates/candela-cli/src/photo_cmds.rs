@@ -55,7 +55,9 @@ pub struct MergeArgs {
     /// recovering one.
     #[arg(long, value_name = "FILE", conflicts_with = "calibrate_response")]
     response: Option<PathBuf>,
-    /// Recover the response with this method: mitsunaga (default), debevec, robertson.
+    /// Recover the response with this method: auto (default: per channel the best of a
+    /// polynomial and splines of several sizes by cross-validation), mitsunaga, spline,
+    /// debevec, robertson.
     #[arg(long, value_name = "METHOD")]
     calibrate_response: Option<String>,
     /// Also save the recovered response to this .rsp file.
@@ -71,7 +73,9 @@ pub struct MergeArgs {
     #[arg(long)]
     deflare: bool,
     /// Absolute calibration: X,Y,LUM (cd/m² measured at pixel X,Y), X,Y,W,H,LUM (mean
-    /// over a rectangle), or 'exif' (from ISO, aperture and time with --camera-constant).
+    /// over a rectangle), or 'exif' (from ISO, aperture and time with --camera-constant;
+    /// with --list or --stops the Exif exposures still set the scale, and a set whose
+    /// list or stops contradict its Exif data by more than half a stop is refused).
     #[arg(long, value_name = "SPEC")]
     calibrate: Option<String>,
     /// cd/m² per unit of merged value for --calibrate exif (ISO 12232 saturation: 1.2).
@@ -94,8 +98,9 @@ pub struct ResponseArgs {
     /// Output response file (.rsp: per channel R, G, B a line 'N c0 ... cN').
     #[arg(short, long)]
     output: PathBuf,
-    /// Method: mitsunaga (default), debevec, robertson.
-    #[arg(long, default_value = "mitsunaga")]
+    /// Method: auto (per channel the best of a polynomial and splines of several sizes
+    /// by cross-validation), mitsunaga, spline, debevec, robertson.
+    #[arg(long, default_value = "auto")]
     method: String,
     /// Re-estimate the exposure ratios while fitting (on with --stops).
     #[arg(long)]
@@ -174,27 +179,38 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         Some(s) if s.eq_ignore_ascii_case("exif") => None,
         Some(s) => Some(Measurement::parse(s)?),
     };
-    let method = Method::from_name(a.calibrate_response.as_deref().unwrap_or("mitsunaga"))?;
+    let method = Method::from_name(a.calibrate_response.as_deref().unwrap_or("auto"))?;
     let given = a.response.as_deref().map(Response::load).transpose()?;
 
     let progress = bar(6);
     let (frames, shifts, assumed) = load_bracket(&a.bracket, &progress)?;
-    if a.calibrate
+    let from_exif = a
+        .calibrate
         .as_deref()
-        .is_some_and(|s| s.eq_ignore_ascii_case("exif"))
-        && !frames.iter().all(|f| {
-            f.exif
-                .is_some_and(|e| e.time_s.is_some() && e.f_number.is_some() && e.iso.is_some())
-        })
-    {
-        bail!("--calibrate exif needs exposure time, f-number and ISO in every file's Exif block");
+        .is_some_and(|s| s.eq_ignore_ascii_case("exif"));
+    if from_exif {
+        // Whatever gave the merge its exposures (Exif, --list, --stops), the absolute
+        // scale comes from the Exif data: refuse files without it before any work.
+        calibrate::check_exif(&frames)?;
     }
     progress.set_message("camera response");
-    let (resp, exposures) = match given {
-        Some(r) => (r, frames.iter().map(|f| f.exposure).collect::<Vec<_>>()),
+    let (resp, exposures, described) = match given {
+        Some(r) => {
+            let name = a
+                .response
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default();
+            (
+                r,
+                frames.iter().map(|f| f.exposure).collect::<Vec<_>>(),
+                name,
+            )
+        }
         None => {
             let cal = response::recover(&frames, &shifts, method, a.refine_exposures || assumed)?;
-            (cal.response, cal.exposures)
+            let d = cal.describe();
+            (cal.response, cal.exposures, d)
         }
     };
     progress.inc(1);
@@ -221,17 +237,22 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         progress.set_message("removing lens flare");
         let psf = deflare(&mut img, &FlareOptions::default())?;
         notes.push(format!(
-            "deflare: PSF k={:.4e} / r^{}, {:.2} % of the light removed",
+            "deflare: PSF k={:.4e} / r^{:.2} ({}), {:.2} % of the light removed",
             psf.k,
             psf.p,
+            if psf.fitted {
+                "exponent fitted"
+            } else {
+                "exponent 2: the image does not show the fall-off"
+            },
             100.0 * psf.removed
         ));
     }
     progress.inc(1);
     if let Some(m) = &measurement {
         calibrate::calibrate_to(&mut img, m)?;
-    } else if a.calibrate.is_some() {
-        calibrate::calibrate_from_exposure(&mut img, a.camera_constant)?;
+    } else if from_exif {
+        calibrate::calibrate_from_exif(&mut img, &frames, &exposures, a.camera_constant)?;
     }
     if let Some(t) = target {
         img.convert_colorimetry(t)?;
@@ -247,13 +268,7 @@ pub fn merge(a: MergeArgs) -> Result<()> {
             s.1
         ));
     }
-    img.header.push(format!(
-        "RESPONSE= {}",
-        a.response
-            .as_ref()
-            .map(|p| p.display().to_string())
-            .unwrap_or_else(|| resp.method.name().to_string())
-    ));
+    img.header.push(format!("RESPONSE= {described}"));
     img.header.extend(notes.iter().cloned());
     progress.set_message("writing");
     io::write(&a.output, &img, &spec)
@@ -271,7 +286,7 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         a.output.display(),
         img.width(),
         img.height(),
-        resp.method.name(),
+        described,
         if notes.is_empty() {
             String::new()
         } else {
@@ -296,7 +311,7 @@ pub fn response(a: ResponseArgs) -> Result<()> {
     }
     eprintln!(
         "{} response from {} exposures written to {}{}",
-        method.name(),
+        cal.describe(),
         frames.len(),
         a.output.display(),
         a.plot

@@ -100,7 +100,8 @@ fn merge_png_bracket_matches_truth_and_reuses_the_response() {
 fn merge_jpeg_with_calibration_deghost_and_deflare() {
     let d = scratch("jpeg");
     let (set, list, _) = bracket(&d, "jpg", 0);
-    let out = d.join("m.hdr");
+    // Float output: RGBE would round the calibrated pixel by up to 0.4 %.
+    let out = d.join("m.exr");
     let o = candela(&[
         "merge",
         "--list",

@@ -1,8 +1,15 @@
-//! Stage timings (wall and CPU) of the merge pipeline on a list file (for profiling the
-//! benchmark):
-//! `photo_timing LIST`.
+//! Wall and CPU time per stage of the merge pipeline on a list file, timed inside the
+//! process (no start-up, no argument parsing): `photo_timing LIST [OUT.hdr]`. With an
+//! output file the merged image is written too (the same job as `candela merge --list
+//! LIST -o OUT.hdr`). The last line is machine-readable for `bench/photo.sh`:
+//! `total_wall_s=… total_cpu_s=… threads=…`.
 
 use std::time::Instant;
+
+use candela_image::io::WriteSpec;
+use candela_photo::align::{align, AlignOptions};
+use candela_photo::exposure::{self, Source};
+use candela_photo::response::{recover, Method};
 
 /// CPU seconds used by this process so far (user + system, from /proc; 0 elsewhere).
 fn cpu() -> f64 {
@@ -16,48 +23,57 @@ fn cpu() -> f64 {
         .unwrap_or(0.0)
 }
 
-use candela_photo::align::{align, AlignOptions};
-use candela_photo::exposure::{self, Source};
-use candela_photo::response::{recover, Method};
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let list = std::env::args().nth(1).ok_or("usage: photo_timing LIST")?;
+    let mut args = std::env::args().skip(1);
+    let list = args.next().ok_or("usage: photo_timing LIST [OUT.hdr]")?;
+    let out = args.next();
+    let spec = out
+        .as_deref()
+        .map(|o| WriteSpec::for_path(o.as_ref(), None, None))
+        .transpose()?;
     let t = Instant::now();
-    let mut c = vec![cpu()];
+    let c0 = cpu();
+    let mut stages: Vec<(&str, f64, f64)> = Vec::new();
+    let mark = |name: &'static str, stages: &mut Vec<(&str, f64, f64)>| {
+        stages.push((name, t.elapsed().as_secs_f64(), cpu() - c0));
+    };
     let entries = exposure::read_list(list.as_ref(), false)?;
     let paths: Vec<_> = entries.iter().map(|e| e.0.clone()).collect();
     let mut frames = candela_photo::frame::load_all(&paths)?;
-    let t_load = t.elapsed();
-    c.push(cpu());
+    mark("load", &mut stages);
     exposure::prepare(&mut frames, &Source::List(entries))?;
-    let t_prep = t.elapsed();
-    c.push(cpu());
+    mark("prepare", &mut stages);
     let shifts = align(&frames, &AlignOptions::default());
-    let t_align = t.elapsed();
-    c.push(cpu());
-    let cal = recover(&frames, &shifts, Method::MitsunagaNayar, false)?;
-    let t_resp = t.elapsed();
-    c.push(cpu());
+    mark("align", &mut stages);
+    let cal = recover(&frames, &shifts, Method::Auto, false)?;
+    mark("response", &mut stages);
     let img = candela_photo::merge::merge(&frames, &shifts, &cal.response, &cal.exposures)?;
-    let t_merge = t.elapsed();
-    c.push(cpu());
-    eprintln!(
-        "{} x {}: load {:.3} s, prepare {:.3} s, align {:.3} s, response {:.3} s, merge {:.3} s",
-        img.width(),
-        img.height(),
-        t_load.as_secs_f64(),
-        (t_prep - t_load).as_secs_f64(),
-        (t_align - t_prep).as_secs_f64(),
-        (t_resp - t_align).as_secs_f64(),
-        (t_merge - t_resp).as_secs_f64()
-    );
-    let d: Vec<String> = c
-        .windows(2)
-        .map(|w| format!("{:.2}", w[1] - w[0]))
+    mark("merge", &mut stages);
+    if let (Some(o), Some(spec)) = (&out, &spec) {
+        candela_image::io::write(o.as_ref(), &img, spec)?;
+        mark("write", &mut stages);
+    }
+    let mut prev = (0.0, 0.0);
+    let parts: Vec<String> = stages
+        .iter()
+        .map(|&(name, wall, cpu)| {
+            let s = format!("{name} {:.3} s ({:.2} CPU s)", wall - prev.0, cpu - prev.1);
+            prev = (wall, cpu);
+            s
+        })
         .collect();
     eprintln!(
-        "CPU seconds per stage (load, prepare, align, response, merge): {}",
-        d.join(", ")
+        "{} x {}, response {}: {}",
+        img.width(),
+        img.height(),
+        cal.describe(),
+        parts.join(", ")
+    );
+    println!(
+        "total_wall_s={:.4} total_cpu_s={:.4} threads={}",
+        prev.0,
+        prev.1,
+        rayon::current_num_threads()
     );
     Ok(())
 }

@@ -4,21 +4,26 @@
 //!
 //! * From a measurement: a luminance meter read `LUM` cd/m² at pixel (X, Y) (or the mean
 //!   over a rectangle); the scale is `LUM · exposure / Ȳ` ([`calibrate_to`]).
-//!
-//! Either way the values are then rescaled to the Radiance convention (radiance in
-//! W/sr/m², 179 cd/m² per unit Y), which every output format carries.
 //! * From the camera's exposure settings: when the frames' relative exposures are
 //!   `t · (ISO/100) / N²` (all three from Exif), a merged value of 1 is the luminance that
 //!   just clips at t = 1 s, N = 1, ISO 100. By the saturation-based speed of ISO 12232
 //!   (`H_sat = 78 / S` lux·s) and the focal-plane exposure `H = q L t / N²` (q = 0.65 for
 //!   a typical lens), that is `78 / (0.65 · 100) = 1.2` cd/m²: the default camera
 //!   constant ([`calibrate_from_exposure`]). Cameras differ; measure once with
-//!   [`calibrate_to`] and reuse the constant.
+//!   [`calibrate_to`] and reuse the constant. When the merge used other exposures (a
+//!   list file's seconds, assumed stops, ratios refined from the images),
+//!   [`calibrate_from_exif`] first converts the merged values to the Exif exposures'
+//!   units (the geometric mean of the per-frame ratio), and refuses a set whose
+//!   exposures disagree with the Exif data frame by frame.
+//!
+//! Either way the values are then rescaled to the Radiance convention (radiance in
+//! W/sr/m², 179 cd/m² per unit Y), which every output format carries.
 
 use candela_image::image::RADIANCE_SCALE;
 use candela_image::Image;
 
 use crate::error::{PhotoError, Result};
+use crate::frame::Frame;
 
 /// Default camera constant, cd/m² per unit of merged value (see the module notes).
 pub const SATURATION_CAMERA_CONSTANT: f64 = 78.0 / (0.65 * 100.0);
@@ -130,10 +135,136 @@ pub fn calibrate_from_exposure(img: &mut Image, k: f64) -> Result<f64> {
     Ok(scale)
 }
 
+/// Largest disagreement, in stops, between the exposures used for merging and the Exif
+/// exposures, frame by frame (after the common factor is removed), that
+/// [`calibrate_from_exif`] accepts: Exif reports nominal speeds and apertures in third
+/// stops, and ratios refined from the images move a little.
+pub const EXIF_TOLERANCE_STOPS: f64 = 0.5;
+
+/// The Exif relative exposure `t · (ISO/100) / N²` of a frame, when its Exif block has
+/// exposure time, f-number and ISO.
+pub fn exif_exposure(frame: &Frame) -> Option<f64> {
+    let e = frame.exif?;
+    let (t, n, iso) = (e.time_s?, e.f_number?, e.iso?);
+    Some(t * (iso / 100.0) / (n * n))
+}
+
+/// Refuse, before any work, a set that `--calibrate exif` cannot use: every frame needs
+/// exposure time, f-number and ISO in its Exif block.
+pub fn check_exif(frames: &[Frame]) -> Result<()> {
+    match frames.iter().find(|f| exif_exposure(f).is_none()) {
+        None => Ok(()),
+        Some(f) => Err(PhotoError::MissingExposure {
+            path: f.path.clone(),
+            message: "calibration from Exif needs exposure time, f-number and ISO in every file's Exif block; this file lacks some (use --calibrate X,Y,LUM with a measured luminance instead)".into(),
+        }),
+    }
+}
+
+/// Calibrate an image merged from `frames` (sorted as merged) with relative exposures
+/// `exposures` from the frames' Exif data and the camera constant `k` (see the module
+/// notes): the merged values are converted to units of the Exif exposures `x_q` by the
+/// geometric mean of `exposures[q] / x_q`, then [`calibrate_from_exposure`] applies.
+/// Refused when a frame lacks Exif data, or when the per-frame ratios spread by more
+/// than [`EXIF_TOLERANCE_STOPS`] (the exposures used for merging contradict the Exif
+/// data). Returns the scale (cd/m² per unit of the merged values as given).
+pub fn calibrate_from_exif(
+    img: &mut Image,
+    frames: &[Frame],
+    exposures: &[f64],
+    k: f64,
+) -> Result<f64> {
+    check_exif(frames)?;
+    if frames.len() != exposures.len() || frames.is_empty() {
+        return Err(PhotoError::Set(
+            "calibration from Exif needs one exposure per frame".into(),
+        ));
+    }
+    let ln_ratio: Vec<f64> = frames
+        .iter()
+        .zip(exposures)
+        .map(|(f, &e)| (e / exif_exposure(f).unwrap_or(f64::NAN)).ln())
+        .collect();
+    if ln_ratio.iter().any(|v| !v.is_finite()) {
+        return Err(PhotoError::Set(
+            "calibration from Exif: an exposure is not positive".into(),
+        ));
+    }
+    let mean = ln_ratio.iter().sum::<f64>() / ln_ratio.len() as f64;
+    let (lo, hi) = (0..ln_ratio.len()).fold((0, 0), |(lo, hi), i| {
+        (
+            if ln_ratio[i] < ln_ratio[lo] { i } else { lo },
+            if ln_ratio[i] > ln_ratio[hi] { i } else { hi },
+        )
+    });
+    let spread = (ln_ratio[hi] - ln_ratio[lo]) / std::f64::consts::LN_2;
+    if spread > EXIF_TOLERANCE_STOPS {
+        return Err(PhotoError::Set(format!(
+            "calibration from Exif: the exposures used for merging disagree with the Exif data by {spread:.2} stops between {} and {} (more than {EXIF_TOLERANCE_STOPS}); drop --list/--stops so the Exif exposures are used, or fix the list",
+            frames[lo].path.display(),
+            frames[hi].path.display()
+        )));
+    }
+    let scale = calibrate_from_exposure(img, k * mean.exp())?;
+    Ok(scale)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use candela_image::Channels;
+
+    fn exif_frame(name: &str, t: f64, n: f64, iso: f64, exposure: f64) -> Frame {
+        let mut f = Frame::from_codes(name, 1, 1, 256, vec![100; 3], exposure).unwrap();
+        f.exif = Some(crate::exif::ExifExposure {
+            time_s: Some(t),
+            f_number: Some(n),
+            iso: Some(iso),
+        });
+        f
+    }
+
+    #[test]
+    fn exif_calibration_uses_the_exif_exposures_whatever_the_merge_used() {
+        // One scene merged three ways: a merged value is signal / exposure, so with
+        // exposures e instead of the Exif x it reads x / e times the Exif-merged value.
+        let merged = |v: f32| {
+            let mut i = Image::from_data(1, 1, Channels::Rgb, vec![v; 3]).unwrap();
+            i.colorimetry = candela_image::Colorimetry::srgb();
+            i
+        };
+        // f/4, ISO 100: Exif exposures t / 16.
+        let frames = [
+            exif_frame("a", 0.01, 4.0, 100.0, 0.01),
+            exif_frame("b", 0.04, 4.0, 100.0, 0.04),
+        ];
+        let k = SATURATION_CAMERA_CONSTANT;
+        let mut by_exif = merged(1.0);
+        calibrate_from_exif(&mut by_exif, &frames, &[0.01 / 16.0, 0.04 / 16.0], k).unwrap();
+        let mut plain = merged(1.0);
+        calibrate_from_exposure(&mut plain, k).unwrap();
+        assert_eq!(by_exif.data(), plain.data());
+        // A list's seconds: 16 times the Exif exposures.
+        let mut by_list = merged(1.0 / 16.0);
+        calibrate_from_exif(&mut by_list, &frames, &[0.01, 0.04], k).unwrap();
+        // Assumed stops, darkest 1: 1600 times.
+        let mut by_stops = merged(1.0 / 1600.0);
+        calibrate_from_exif(&mut by_stops, &frames, &[1.0, 4.0], k).unwrap();
+        for img in [&by_list, &by_stops] {
+            let r = img.data()[0] / by_exif.data()[0];
+            assert!((r - 1.0).abs() < 1e-5, "{r}");
+        }
+        // A list that contradicts Exif (one stop claimed, two in Exif) is refused.
+        let e = calibrate_from_exif(&mut merged(1.0), &frames, &[1.0, 2.0], k)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("disagree with the Exif data"), "{e}");
+        // Missing Exif data is refused by name.
+        let mut partial = frames.clone();
+        partial[1].exif = None;
+        let e = check_exif(&partial).unwrap_err().to_string();
+        assert!(e.starts_with("b:") && e.contains("f-number"), "{e}");
+    }
 
     #[test]
     fn measurement_sets_the_scale() {

@@ -17,7 +17,7 @@ use candela_image::{Channels, Colorimetry, ErrorKind, Image, ImageError, Positio
 use rayon::prelude::*;
 
 use crate::error::{PhotoError, Result};
-use crate::exposure::ExifExposure;
+use crate::exif::ExifExposure;
 
 /// Camera codes at the file's depth (8-bit files keep one byte per sample: half the
 /// memory and memory traffic of the merge).
@@ -183,7 +183,7 @@ impl Frame {
                     .into());
             }
         };
-        let exif = crate::exposure::read_exif(bytes);
+        let exif = crate::exif::read_exif(bytes);
         Ok(Frame {
             path: path.to_path_buf(),
             width,
@@ -371,6 +371,26 @@ mod tests {
     use super::*;
     use candela_color::Transfer;
     use candela_image::io::WriteSpec;
+
+    #[test]
+    fn exif_block_is_kept_with_the_frame() {
+        let img = Image::new(8, 8, Channels::Rgb).unwrap();
+        let spec = WriteSpec {
+            format: Format::Jpeg,
+            ..Default::default()
+        };
+        let jpeg = candela_image::io::encode(&img, &spec).unwrap();
+        let mut with = jpeg[..2].to_vec();
+        with.extend(crate::exif::exif_segment(1, 250, 80, 200));
+        with.extend(&jpeg[2..]);
+        let f = Frame::decode(Path::new("e.jpg"), &with).unwrap();
+        assert_eq!(f.exif, crate::exif::read_exif(&with));
+        assert!(f.exif.is_some());
+        assert!(Frame::decode(Path::new("plain.jpg"), &jpeg)
+            .unwrap()
+            .exif
+            .is_none());
+    }
 
     #[test]
     fn png_codes_come_back_exactly() {

@@ -90,7 +90,8 @@ pub fn deghost(
                         let code = frames[q].codes.get(i + c) as usize;
                         let wt = tables.weight[c][code] as f64 * exposures[q] * exposures[q];
                         let lin = tables.lin[c][code] as f64;
-                        if wt <= 0.0 || lin <= 0.0 {
+                        // Code 0 is a bound, not an estimate: it cannot disagree.
+                        if code == 0 || wt <= 0.0 || lin <= 0.0 {
                             continue;
                         }
                         let l = (lin / exposures[q]).ln();
@@ -133,7 +134,10 @@ pub fn deghost(
         let (x, y) = ((p as i64) % w, (p as i64) / w);
         for q in 0..nf {
             if let Some(i) = view.index(q, x, y) {
-                if (0..3).all(|c| tables.weight[c][frames[q].codes.get(i + c) as usize] > 0.0) {
+                if (0..3).all(|c| {
+                    let code = frames[q].codes.get(i + c) as usize;
+                    code > 0 && tables.weight[c][code] > 0.0
+                }) {
                     good[(l as usize - 1) * nf + q] += 1;
                 }
             }

@@ -1,6 +1,6 @@
 //! A small dense least-squares solver (normal equations with Cholesky). The systems here
-//! are tiny (a polynomial's ≤ 11 coefficients, or Debevec–Malik's 256 curve values plus
-//! a few hundred sample irradiances), so a dependency on a linear-algebra crate would
+//! are tiny (a polynomial's ≤ 11 coefficients, a spline's ≤ 14 values, or Debevec–Malik's
+//! 256 curve values plus a few hundred sample irradiances), so a dependency on a linear-algebra crate would
 //! buy nothing; accuracy is kept by scaling the columns before factorising.
 
 /// Accumulates `AᵀA` and `Aᵀb` row by row for a least-squares problem in `n` unknowns.
@@ -48,59 +48,65 @@ impl NormalEquations {
 
     /// Solve; `None` when the system is singular (a column never constrained).
     pub(crate) fn solve(&self) -> Option<Vec<f64>> {
-        let n = self.n;
-        // Jacobi scaling: unit diagonal.
-        let scale: Vec<f64> = (0..n)
-            .map(|i| {
-                let d = self.ata[i * n + i];
-                if d > 0.0 && d.is_finite() {
-                    1.0 / d.sqrt()
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        if scale.contains(&0.0) {
-            return None;
-        }
-        let mut l = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..=i {
-                let mut s = self.ata[i * n + j] * scale[i] * scale[j];
-                if i == j {
-                    s += 1e-12;
-                }
-                for k in 0..j {
-                    s -= l[i * n + k] * l[j * n + k];
-                }
-                if i == j {
-                    if s <= 0.0 || !s.is_finite() {
-                        return None;
-                    }
-                    l[i * n + i] = s.sqrt();
-                } else {
-                    l[i * n + j] = s / l[j * n + j];
-                }
-            }
-        }
-        let mut y = vec![0.0; n];
-        for i in 0..n {
-            let mut s = self.atb[i] * scale[i];
-            for k in 0..i {
-                s -= l[i * n + k] * y[k];
-            }
-            y[i] = s / l[i * n + i];
-        }
-        let mut x = vec![0.0; n];
-        for i in (0..n).rev() {
-            let mut s = y[i];
-            for k in i + 1..n {
-                s -= l[k * n + i] * x[k];
-            }
-            x[i] = s / l[i * n + i];
-        }
-        Some(x.iter().zip(&scale).map(|(v, s)| v * s).collect())
+        solve_spd(&self.ata, &self.atb, self.n)
     }
+}
+
+/// Solve `A x = b` for a symmetric positive definite `n × n` matrix `A` (row-major) by
+/// Cholesky factorisation after Jacobi scaling (unit diagonal); `None` when `A` is
+/// singular or not positive definite.
+pub(crate) fn solve_spd(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
+    // Jacobi scaling: unit diagonal.
+    let scale: Vec<f64> = (0..n)
+        .map(|i| {
+            let d = a[i * n + i];
+            if d > 0.0 && d.is_finite() {
+                1.0 / d.sqrt()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    if scale.contains(&0.0) {
+        return None;
+    }
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[i * n + j] * scale[i] * scale[j];
+            if i == j {
+                s += 1e-12;
+            }
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            if i == j {
+                if s <= 0.0 || !s.is_finite() {
+                    return None;
+                }
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    let mut y = vec![0.0; n];
+    for i in 0..n {
+        let mut s = b[i] * scale[i];
+        for k in 0..i {
+            s -= l[i * n + k] * y[k];
+        }
+        y[i] = s / l[i * n + i];
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        let mut s = y[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+    Some(x.iter().zip(&scale).map(|(v, s)| v * s).collect())
 }
 
 #[cfg(test)]

@@ -11,32 +11,30 @@
 //!
 //! where `t_q` is the frame's relative exposure, `σ²` the variance of the linearised
 //! signal (photon noise `a f`, read noise `b`, and quantisation through the slope of
-//! the response, `Δ` one code step), and `h` a taper to zero over the top 8 % of codes
-//! and at black, so clipped codes (and codes 0) never enter. A pixel whose channel is
-//! clipped in every exposure gets the shortest exposure's clipping level (a lower
-//! bound); one black in every exposure gets the longest exposure's value. Pixels that an
-//! alignment offset moves outside a frame take no value from that frame.
+//! the response, `Δ` one code step; [`crate::noise`]), and `h` a taper to zero over the
+//! top 8 % of codes, so clipped codes never enter. Code 0 only says that the signal was
+//! below the threshold between codes 0 and 1; it enters as the middle of that range,
+//! `(3 f(0) + f(1)) / 4`, with that value's noise, so dark pixels read as 0 in some
+//! exposures are not biased up by leaving the zeros out, and a pixel black in every
+//! exposure is estimated, never zero. A pixel whose channel is clipped in every exposure
+//! gets the shortest exposure's clipping level (a lower bound). Pixels that an alignment
+//! offset moves outside a frame take no value from that frame.
 
 use candela_image::{Channels, Image};
 use rayon::prelude::*;
 
 use crate::error::{PhotoError, Result};
 use crate::frame::{Codes, Frame};
+use crate::noise;
 use crate::response::Response;
-
-/// Photon-noise coefficient `a` of the merge weights (variance per unit of normalised
-/// signal; a full well of 4000 electrons).
-pub const PHOTON_NOISE: f64 = 1.0 / 4000.0;
-
-/// Read-noise variance `b` of the merge weights (half an 8-bit code at black).
-pub const READ_NOISE: f64 = (0.5 / 255.0) * (0.5 / 255.0);
 
 /// Per-code tables of one camera: linear value and weight per channel.
 #[derive(Debug, Clone)]
 pub struct Tables {
-    /// `f(M)` per code, per channel.
+    /// `f(M)` per code, per channel; code 0 holds the middle of the signal range that
+    /// reads as 0.
     pub lin: [Vec<f32>; 3],
-    /// `h(M) / σ²(M)` per code, per channel (0 for clipped and black codes).
+    /// `h(M) / σ²(M)` per code, per channel (0 for clipped codes).
     pub weight: [Vec<f32>; 3],
     /// Number of codes.
     pub levels: u32,
@@ -48,23 +46,27 @@ impl Tables {
         let lin = response.lut(levels);
         let max = (levels - 1) as f64;
         let step = 1.0 / max;
-        let weight = lin.clone().map(|l| {
+        let weight: [Vec<f32>; 3] = lin.clone().map(|l| {
             (0..levels as usize)
                 .map(|i| {
-                    let m = i as f64 / max;
-                    if i == 0 || m >= 0.985 {
-                        return 0.0;
-                    }
                     let (a, b) = (i.saturating_sub(1), (i + 1).min(levels as usize - 1));
                     let slope = (l[b] - l[a]) as f64 / ((b - a) as f64 * step);
-                    let var = PHOTON_NOISE * l[i].max(0.0) as f64
-                        + READ_NOISE
-                        + (slope * step).powi(2) / 12.0;
-                    let taper = ((0.985 - m) / 0.08).min(1.0) * (m * max).min(1.0);
-                    (taper / var) as f32
+                    noise::weight(i as f64 / max, l[i] as f64, slope, step) as f32
                 })
                 .collect()
         });
+        // Code 0 says only that the signal was below the threshold between codes 0 and
+        // 1, `(f(0) + f(1)) / 2`: it enters as the middle of that range,
+        // `(3 f(0) + f(1)) / 4`, with the noise of that value (so the dark pixels of a
+        // long exposure are not biased up by leaving their zeros out).
+        let mut lin = lin;
+        let mut weight = weight;
+        for c in 0..3 {
+            let black = (3.0 * lin[c][0] + lin[c][1]) / 4.0;
+            let slope = (lin[c][1] - lin[c][0]) as f64 / step;
+            lin[c][0] = black;
+            weight[c][0] = (1.0 / noise::variance(black as f64, slope, step)) as f32;
+        }
         Tables {
             lin,
             weight,
@@ -94,8 +96,10 @@ impl View<'_> {
 struct Accumulators<'a> {
     num: &'a mut [f32],
     den: &'a mut [f32],
+    /// The first (shortest) frame in which the channel is clipped.
     clipped: &'a mut [u16],
-    dark: &'a mut [(u16, u16)],
+    /// Whether some frame saw the channel above black and below clipping.
+    seen: &'a mut [bool],
 }
 
 /// Add one frame's row of codes `src` (exposure `t`, index `q`) to the sums.
@@ -106,7 +110,6 @@ fn accumulate<T: Copy + Into<u16>>(
     tables: &Tables,
     t: f32,
     q: u16,
-    max: u16,
 ) {
     for (j, &code) in src.iter().enumerate() {
         let code: u16 = code.into();
@@ -116,12 +119,9 @@ fn accumulate<T: Copy + Into<u16>>(
             let wt_t = wt * t;
             acc.num[j] += wt_t * tables.lin[c][code as usize];
             acc.den[j] += wt_t * t;
-        } else if code >= max / 2 {
-            if acc.clipped[j] == u16::MAX {
-                acc.clipped[j] = q;
-            }
-        } else {
-            acc.dark[j] = (q, code);
+            acc.seen[j] |= code > 0;
+        } else if acc.clipped[j] == u16::MAX {
+            acc.clipped[j] = q;
         }
     }
 }
@@ -166,7 +166,7 @@ pub fn merge(
             let mut num = vec![0f32; wu * 3];
             let mut den = vec![0f32; wu * 3];
             let mut clipped = vec![none; wu * 3];
-            let mut dark = vec![(none, 0u16); wu * 3];
+            let mut seen = vec![false; wu * 3];
             for (q, f) in frames.iter().enumerate() {
                 let (dx, dy) = (shifts[q].0 as i64, shifts[q].1 as i64);
                 let sy = y as i64 - dy;
@@ -185,33 +185,29 @@ pub fn merge(
                     num: &mut num[o0..o0 + len],
                     den: &mut den[o0..o0 + len],
                     clipped: &mut clipped[o0..o0 + len],
-                    dark: &mut dark[o0..o0 + len],
+                    seen: &mut seen[o0..o0 + len],
                 };
                 let t = exposures[q] as f32;
                 match &f.codes {
                     Codes::Eight(c) => {
-                        accumulate(&c[start..start + len], acc, &tables, t, q as u16, max)
+                        accumulate(&c[start..start + len], acc, &tables, t, q as u16)
                     }
                     Codes::Sixteen(c) => {
-                        accumulate(&c[start..start + len], acc, &tables, t, q as u16, max)
+                        accumulate(&c[start..start + len], acc, &tables, t, q as u16)
                     }
                 }
             }
-            let mut valid = 0u64;
             for (o, v) in row.iter_mut().enumerate() {
                 let c = o % 3;
                 *v = if den[o] > 0.0 {
-                    valid += 1;
                     num[o] / den[o]
                 } else if clipped[o] != none {
                     tables.lin[c][max as usize] / exposures[clipped[o] as usize] as f32
-                } else if dark[o].0 != none {
-                    tables.lin[c][dark[o].1 as usize] / exposures[dark[o].0 as usize] as f32
                 } else {
                     0.0
                 };
             }
-            valid
+            seen.iter().filter(|&&s| s).count() as u64
         })
         .sum();
     if valid == 0 {

@@ -29,7 +29,13 @@ fn response_and_merge_against_truth() {
     for (name, cam) in cameras() {
         let set = simulate(&SimOptions::standard(320, 240, cam, 7));
         let shifts = vec![(0, 0); set.frames.len()];
-        for method in [Method::MitsunagaNayar, Method::Debevec, Method::Robertson] {
+        for method in [
+            Method::Auto,
+            Method::Spline,
+            Method::MitsunagaNayar,
+            Method::Debevec,
+            Method::Robertson,
+        ] {
             let cal = recover(&set.frames, &shifts, method, false).unwrap();
             let err = response_error(&cal.response, &cam);
             let img = merge(&set.frames, &shifts, &cal.response, &cal.exposures).unwrap();
@@ -43,6 +49,8 @@ fn response_and_merge_against_truth() {
             );
             let bound = match method {
                 Method::MitsunagaNayar => 0.03,
+                Method::Auto => 0.04,
+                Method::Spline => 0.06,
                 Method::Debevec => 0.08,
                 _ => 0.12,
             };
@@ -51,6 +59,7 @@ fn response_and_merge_against_truth() {
                 "{name} {method:?} response error {err:?}"
             );
             let rms_bound = match method {
+                Method::Auto | Method::Spline => 0.03,
                 Method::MitsunagaNayar => 0.035,
                 Method::Debevec => 0.05,
                 _ => 0.07,
@@ -180,6 +189,9 @@ fn flare_is_reduced() {
         "flare: interior log RMS {before:.4} -> {after:.4}, black cavity {cavity_before:.4} -> {cavity_after:.4} (PSF k {:.3e}, true 2e-4, p {})",
         psf.k, psf.p
     );
+    // The scatter is faint against the sky around the sun: the exponent is not
+    // measurable and falls back to 1/r², the simulated one.
+    assert!(!psf.fitted && psf.p == 2.0, "{psf:?}");
     assert!((psf.k / 2e-4 - 1.0).abs() < 0.5, "PSF scale {}", psf.k);
     assert!(after < before * 0.6, "flare removal: {before} -> {after}");
 }
@@ -190,7 +202,12 @@ fn sixteen_bit_camera() {
     cam.bits = 16;
     let set = simulate(&SimOptions::standard(240, 180, cam, 9));
     let shifts = vec![(0, 0); set.frames.len()];
-    for method in [Method::MitsunagaNayar, Method::Debevec, Method::Robertson] {
+    for method in [
+        Method::Auto,
+        Method::MitsunagaNayar,
+        Method::Debevec,
+        Method::Robertson,
+    ] {
         let cal = recover(&set.frames, &shifts, method, false).unwrap();
         let img = merge(&set.frames, &shifts, &cal.response, &cal.exposures).unwrap();
         let rms = log_rms(img.data(), &set.truth, |_| true);
@@ -244,4 +261,41 @@ fn mitsunaga_nayar_refines_inaccurate_exposure_ratios() {
         iterated.exposures
     );
     assert!(r_iter < r_fixed && r_iter < 0.05, "{r_fixed} -> {r_iter}");
+}
+
+#[test]
+fn the_default_response_beats_the_polynomial_on_a_strong_s_curve() {
+    // A film-like camera with a strong toe and shoulder (tanh contrast 4 after gamma
+    // 2.2), one and two stops apart: the polynomial cannot follow the toe, the
+    // cross-validation picks splines.
+    for step in [1usize, 2] {
+        let mut o = SimOptions::standard(320, 240, Camera::uniform(CameraCurve::SCurve(4.0)), 17);
+        o.times = (0..=14 / step)
+            .map(|k| 2f64.powi((k * step) as i32) / 4096.0)
+            .collect();
+        let set = simulate(&o);
+        let shifts = vec![(0, 0); set.frames.len()];
+        let rms = |method| {
+            let cal = recover(&set.frames, &shifts, method, false).unwrap();
+            let img = merge(&set.frames, &shifts, &cal.response, &cal.exposures).unwrap();
+            (log_rms(img.data(), &set.truth, |_| true), cal)
+        };
+        let (auto, cal) = rms(Method::Auto);
+        let (poly, _) = rms(Method::MitsunagaNayar);
+        println!(
+            "strong S-curve, {step}-stop: log-lum RMS default {auto:.4} ({}), polynomial {poly:.4}",
+            cal.describe()
+        );
+        assert!(
+            cal.models
+                .iter()
+                .any(|m| matches!(m, candela_photo::response::Model::Spline(_))),
+            "{}",
+            cal.describe()
+        );
+        assert!(
+            auto < 0.9 * poly,
+            "{step}-stop: default {auto}, polynomial {poly}"
+        );
+    }
 }
