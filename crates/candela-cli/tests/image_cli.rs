@@ -52,14 +52,19 @@ fn convert_between_every_format_and_compare() {
     let src = d.join("a.hdr");
     write_test_hdr(&src);
     // Lossless (or float-exact) targets compare with no error beyond RGBE.
-    for (name, max_rel) in [
-        ("b.exr", 1e-6),
-        ("b.pfm", 1e-6),
-        ("b.tif", 0.05),
-        ("c.hdr", 1e-6),
+    // PFM records no primaries and holds the values unchanged by default, so the
+    // colorimetric comparison needs it in the sRGB its readers assume, converted
+    // without white adaptation (the same XYZ).
+    for (name, max_rel, extra) in [
+        ("b.exr", 1e-6, &[][..]),
+        ("b.pfm", 1e-6, &["--primaries", "srgb", "--absolute"][..]),
+        ("b.tif", 0.05, &[][..]),
+        ("c.hdr", 1e-6, &[][..]),
     ] {
         let out = d.join(name);
-        let o = candela(&["convert", p(&src), p(&out)]);
+        let mut args = vec!["convert", p(&src), p(&out)];
+        args.extend_from_slice(extra);
+        let o = candela(&args);
         assert!(
             o.status.success(),
             "{name}: {}",
@@ -155,13 +160,13 @@ fn radiance_pipes_through_stdin_and_stdout() {
 
 #[test]
 fn pfm_with_explicit_primaries_holds_those_values() {
-    // PFM records no primaries; `--primaries xyz` must still give XYZ values (the
-    // writer's default is to convert to the sRGB PFM readers assume).
+    // PFM records no primaries: by default it holds the picture's own values unchanged,
+    // and `--primaries xyz` gives XYZ values (with a note on stderr).
     let d = scratch("pfm-xyz");
     let hdr = d.join("a.hdr");
     write_test_hdr(&hdr);
-    let (srgb, xyz) = (d.join("s.pfm"), d.join("x.pfm"));
-    assert!(candela(&["convert", p(&hdr), p(&srgb)]).status.success());
+    let (raw, xyz) = (d.join("s.pfm"), d.join("x.pfm"));
+    assert!(candela(&["convert", p(&hdr), p(&raw)]).status.success());
     let r = candela(&["convert", p(&hdr), p(&xyz), "--primaries", "xyz"]);
     assert!(r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("cannot record primaries"));
@@ -169,9 +174,12 @@ fn pfm_with_explicit_primaries_holds_those_values() {
         let (img, _) = candela_image::pfm::decode(&std::fs::read(f).unwrap()).unwrap();
         img.rgb(5, 5)
     };
-    let (s, x) = (px(&srgb), px(&xyz));
-    let m = candela_color::RgbSpace::srgb().to_xyz_matrix();
-    let want = m.apply([s[0] as f64, s[1] as f64, s[2] as f64]);
+    let src = candela_image::io::read(&hdr).unwrap().image;
+    let v = src.rgb(5, 5);
+    assert_eq!(px(&raw), v, "the default PFM holds the RGBE values");
+    let x = px(&xyz);
+    let m = src.colorimetry.to_xyz_matrix().unwrap();
+    let want = m.apply([v[0] as f64, v[1] as f64, v[2] as f64]);
     for k in 0..3 {
         assert!(
             (x[k] as f64 - want[k]).abs() < 1e-4 * want[k].abs().max(1e-3),
