@@ -1,25 +1,38 @@
 """Tone mapping conformance: `candela tonemap` (histogram adjustment, seed App. F)
 against Radiance 6 `pcond` from the pyradiance wheel.
 
-Six pictures of different character are rendered here with rpict from the scenes in
-`scenes/` (a sunlit office with a window, a room at night with bare bulbs, a mesopic
-street, a hemispherical fisheye of a sunny sky) or derived from them (the office
-dimmed 300x into the mesopic range, the office as an XYZE picture, which takes
-pcond's CIE path, and the office "photographed": seven noisy 8-bit exposures merged by
-`candela merge`). Each is mapped by pcond and by candela with the same switches, both
-to sRGB primaries (`pcond -p` with the sRGB chromaticities), and the 8-bit sRGB-encoded
-results are compared: mean absolute difference <= 1 code, 99th percentile <= 4 codes.
-Radiance 6.0a pcond crashes (SIGSEGV) on XYZE input with -c; those cases are expected
-failures of the referee, and candela's run is still required to succeed.
+Nine pictures of different character. Rendered here with rpict from the scenes in
+`scenes/`: a sunlit office with a window, a room at night with bare bulbs, a mesopic
+street, a hemispherical fisheye of a sunny sky; derived from them: the office dimmed
+300x into the mesopic range, the office as an XYZE picture, which takes pcond's CIE
+path, and the office "photographed" (seven noisy 8-bit exposures merged by `candela
+merge`); and from `bench/inputs/`: a real HDR photograph of a night sky (Poly Haven's
+"Moonless Golf", reduced to 256 x 128 with pfilt; half its pixels mesopic) and a hall
+lit by saturated coloured tubes, rendered and taken as Rec. 2020 RGB (about 14 % of its
+pixels outside the sRGB gamut). Each is mapped by pcond and by candela with the same
+switches, both to sRGB primaries (`pcond -p` with the sRGB chromaticities) and both
+written as RGBE, and the 8-bit sRGB-encoded results are compared: mean absolute
+difference <= 1 code, 99th percentile <= 4 codes.
+
+One case is a known failure of the referee, expected as such and nothing wider: Radiance
+6.0a pcond dies (SIGSEGV) when it applies colour loss (-c) to an XYZE picture with a
+pixel whose X is 0 and adds no veil and maps by histogram (not -l or -e). Its scotopic
+luminance `cielum()` is then Y (1.33 (1 + (Y + Z) / X) - 1.68) = 0 * inf = NaN, and
+`mapscan()` turns the NaN luminance into an index of its cumulative table far out of
+bounds. With the veil added first every X is above 0, and the linear mapping reads no
+table, so those cases run (and are compared). candela's run is required to succeed
+in every case.
 
 The comparison uses `--constants radiance`, the constants in which pcond departs from
 the paper (veil share 0.08 instead of 0.087, pcond's RGB scotopic fit, 16 random
 single-pixel samples per foveal sample in the histogram). With the paper's constants
-(the default) the differences are measured and reported (see docs/tonemap.md).
+(the default) the differences are those the documented departures cause; they are
+bounded by the measured table PAPER_DIFFERENCES (docs/tonemap.md).
 """
 
 import os
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
@@ -28,6 +41,8 @@ import pytest
 from PIL import Image
 
 SCENES = Path(__file__).parent / "scenes"
+BENCH_INPUTS = Path(__file__).resolve().parent.parent / "bench" / "inputs"
+REC2020_PRIMARIES = "0.708 0.292 0.170 0.797 0.131 0.046 0.3127 0.3290"
 SRGB_PRIMARIES = "0.64 0.33 0.30 0.60 0.15 0.06 0.3127 0.3290".split()
 FLAG_SETS = [[], ["-h"], ["-a"], ["-v"], ["-s"], ["-c"], ["-l"], ["-w"], ["-h", "-w"],
              ["-v", "-s", "-c"], ["-e", "+1"], ["-h", "-u", "300", "-d", "30"]]
@@ -72,6 +87,24 @@ def pictures(radiance_bin, candela_bin, tmp_path_factory):
     run([radiance_bin / "ra_xyze", pics["office"], xyz], env=env)
     pics["office_xyze"] = xyz
     pics["office_photo"] = photographed(radiance_bin, candela_bin, pics["office"], out)
+    night = out / "night_photo.hdr"
+    with open(night, "wb") as f:
+        run([radiance_bin / "pfilt", "-1", "-x", "256", "-y", "128",
+             BENCH_INPUTS / "moonless_golf_1k.hdr"], env=env, stdout=f)
+    pics["night_photo"] = night
+    shutil.copy(BENCH_INPUTS / "neon.rad", work)
+    with open(out / "neon.oct", "wb") as f:
+        run([radiance_bin / "oconv", "neon.rad"], env=env, stdout=f, cwd=work)
+    rendered = out / "neon_rendered.hdr"
+    with open(rendered, "wb") as f:
+        run([radiance_bin / "rpict", "-vf", BENCH_INPUTS / "neon.vf", "-x", "240", "-y", "120",
+             "-pa", "0", "-ab", "1", "-ad", "128", "-as", "32", "-aa", ".25", "-ar", "16",
+             "-ps", "2", "-dj", ".5", out / "neon.oct"], env=env, stdout=f, cwd=work)
+    neon = out / "neon.hdr"
+    with open(rendered, "rb") as src, open(neon, "wb") as f:
+        subprocess.run([str(radiance_bin / "getinfo"), "-a", f"PRIMARIES= {REC2020_PRIMARIES}"],
+                       stdin=src, stdout=f, check=True)
+    pics["neon"] = neon
     return pics
 
 
@@ -112,20 +145,38 @@ def srgb8(v):
     return np.round(e * 255.0)
 
 
+def pcond_colour_crash(radiance_bin, pic, flags):
+    """Whether Radiance 6.0a pcond dies on this case (module docstring): colour loss on
+    an XYZE picture with a pixel of X = 0, no veil, a histogram (not linear) mapping."""
+    header = open(pic, "rb").read(4096).split(b"\n\n")[0]
+    colour = "-c" in flags or "-h" in flags
+    veil = "-v" in flags or "-h" in flags
+    linear = "-l" in flags or "-e" in flags
+    if b"FORMAT=32-bit_rle_xyze" not in header or not colour or veil or linear:
+        return False
+    return bool((read_radiance(radiance_bin, pic)[..., 0] == 0).any())
+
+
 def compare(radiance_bin, candela_bin, pic, flags, constants, tmp_path):
+    """8-bit sRGB codes of candela's and pcond's results: (mean, 99th percentile) of the
+    absolute difference. Both write RGBE (display values for sRGB primaries) and both
+    files are decoded the same way: RGBE's mantissa, shared by the three channels, steps
+    the weak channels of saturated colours by up to 6 codes after the sRGB curve, which
+    is the format's rounding, the same on both sides, and not the operator's."""
     env = radiance_env(radiance_bin)
     theirs = tmp_path / "pcond.hdr"
-    ours = tmp_path / "ours.png"
+    ours = tmp_path / "ours.hdr"
     run([candela_bin, "tonemap", pic, ours, *flags, "--constants", constants])
     with open(theirs, "wb") as f:
         r = subprocess.run([str(c) for c in [radiance_bin / "pcond", *flags, "-p", *SRGB_PRIMARIES, pic]],
                            env=env, stdout=f, stderr=subprocess.PIPE)
-    if r.returncode < 0:
-        # Radiance 6.0a pcond dies (SIGSEGV) on XYZE pictures with -c; ours ran above.
-        pytest.xfail(f"pcond crashed with signal {-r.returncode} on {pic.name} {flags}")
+    if pcond_colour_crash(radiance_bin, pic, flags):
+        assert r.returncode == -signal.SIGSEGV, f"pcond was expected to crash: {r.returncode}"
+        pytest.xfail("Radiance 6.0a pcond -c on XYZE with X = 0 pixels and no veil: NaN "
+                     "scotopic luminance indexes its cumulative table out of bounds")
     assert r.returncode == 0, r.stderr
     ref = srgb8(read_radiance(radiance_bin, theirs))
-    got = np.asarray(Image.open(ours).convert("RGB")).astype(np.float64)
+    got = srgb8(read_radiance(radiance_bin, ours))
     assert got.shape == ref.shape
     d = np.abs(got - ref)
     return float(d.mean()), float(np.percentile(d, 99))
@@ -133,23 +184,42 @@ def compare(radiance_bin, candela_bin, pic, flags, constants, tmp_path):
 
 @pytest.mark.parametrize("flags", FLAG_SETS, ids=lambda f: " ".join(f) or "default")
 @pytest.mark.parametrize("scene", ["office", "night", "street", "sky", "office_dim", "office_xyze",
-                                   "office_photo"])
+                                   "office_photo", "night_photo", "neon"])
 def test_matches_pcond(pictures, radiance_bin, candela_bin, scene, flags, tmp_path):
     mae, p99 = compare(radiance_bin, candela_bin, pictures[scene], flags, "radiance", tmp_path)
     RESULTS[("radiance", scene, " ".join(flags) or "-")] = (mae, p99)
     assert mae <= 1.0 and p99 <= 4.0, f"{scene} {flags}: MAE {mae:.3f}, P99 {p99:.1f}"
 
 
+# With the paper's constants: the measured difference from pcond (MAE, P99 in codes) of
+# each picture and switch set. It comes from the documented departures (the histogram
+# without random pixel samples the largest: in the dimmed office pcond falls back to a
+# linear map, the paper's histogram is adjusted); docs/tonemap.md has the table. The
+# test allows what the radiance-mode comparison shows as the operator's own numerical
+# distance from pcond (MAE under 0.4, P99 1 code) on top: 0.5 and 2 codes.
+PAPER_DIFFERENCES = {
+    "office": {"-": (3.02, 5), "-h": (5.89, 13), "-v": (2.26, 9), "-c": (3.04, 5)},
+    "night": {"-": (8.23, 26), "-h": (3.30, 14), "-v": (3.18, 11), "-c": (8.44, 26)},
+    "street": {"-": (4.63, 23), "-h": (9.02, 46), "-v": (9.21, 15), "-c": (4.58, 16)},
+    "sky": {"-": (12.33, 45), "-h": (6.13, 19), "-v": (4.45, 37), "-c": (12.33, 45)},
+    "office_dim": {"-": (4.18, 7), "-h": (60.25, 76), "-v": (5.13, 14), "-c": (10.52, 17)},
+    "office_photo": {"-": (8.80, 22), "-h": (5.59, 14), "-v": (12.35, 21), "-c": (8.80, 22)},
+    "night_photo": {"-": (3.01, 7), "-h": (5.47, 17), "-v": (7.09, 16), "-c": (4.71, 10)},
+    "neon": {"-": (2.24, 14), "-h": (5.05, 16), "-v": (4.88, 14), "-c": (2.24, 14)},
+}
+
+
 @pytest.mark.parametrize("flags", [[], ["-h"], ["-v"], ["-c"]], ids=lambda f: " ".join(f) or "default")
-@pytest.mark.parametrize("scene", ["office", "night", "street", "sky", "office_dim", "office_photo"])
+@pytest.mark.parametrize("scene", list(PAPER_DIFFERENCES))
 def test_paper_constants_against_pcond(pictures, radiance_bin, candela_bin, scene, flags, tmp_path):
     """With the paper's constants the output differs from pcond by what the documented
-    differences cause (measured and printed in the summary, see docs/tonemap.md)."""
+    differences cause, and by no more than was measured (PAPER_DIFFERENCES)."""
     mae, p99 = compare(radiance_bin, candela_bin, pictures[scene], flags, "paper", tmp_path)
-    RESULTS[("paper", scene, " ".join(flags) or "-")] = (mae, p99)
-    # Measured, not bounded: the differences are the documented ones (the histogram
-    # without random pixel samples is the largest; docs/tonemap.md).
-    assert np.isfinite(mae) and np.isfinite(p99)
+    key = " ".join(flags) or "-"
+    RESULTS[("paper", scene, key)] = (mae, p99)
+    want_mae, want_p99 = PAPER_DIFFERENCES[scene][key]
+    assert mae <= want_mae + 0.5 and p99 <= want_p99 + 2, (
+        f"{scene} {flags}: MAE {mae:.3f} (measured {want_mae}), P99 {p99:.1f} (measured {want_p99})")
 
 
 def test_macbethcal_correction_matches_pcond_f(pictures, radiance_bin, candela_bin, tmp_path):

@@ -11,9 +11,7 @@ use candela_image::{Channels, Colorimetry, Image};
 use candela_tonemap::calibration::MacbethCalibration;
 use candela_tonemap::histogram_adjust;
 use candela_tonemap::pixel_pass::RowScratch;
-use candela_tonemap::{
-    histogram_adjust_calibrated, Constants, Display, DisplayRange, Options, Report,
-};
+use candela_tonemap::{Constants, Display, DisplayRange, Options, Report};
 use clap::{ArgAction, Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -451,7 +449,8 @@ pub fn run(args: TonemapArgs) -> Result<()> {
                 .with_context(|| format!("cannot tone-map {}", args.input.display()))?
         }
         Operator::Histogram => {
-            histogram_adjust_calibrated(&input, &opts, &display, calibration.as_ref())
+            // The picture is not needed afterwards: its pixels are mapped in place.
+            histogram_adjust::histogram_adjust_owned(input, &opts, &display, calibration.as_ref())
                 .map(|(o, r)| (Mapped::Picture(o), Some(r), None))
                 .with_context(|| format!("cannot tone-map {}", args.input.display()))?
         }
@@ -549,11 +548,20 @@ mod tests {
         });
         for opts in sets {
             let (codes, _) = histogram_codes(&img, &opts, &display, None).unwrap();
-            let (picture, _) = histogram_adjust_calibrated(&img, &opts, &display, None).unwrap();
+            let (picture, _) =
+                candela_tonemap::histogram_adjust_calibrated(&img, &opts, &display, None).unwrap();
             let options = candela_image::ldr::WriteOptions::default();
             let via_floats = candela_image::ldr::encode(&picture, &options).unwrap();
             let direct = candela_image::ldr::encode_codes(&codes, &options).unwrap();
             assert!(direct == via_floats, "{opts:?}");
+            // Mapped in place (the HDR output path): the same values.
+            let (in_place, _) =
+                histogram_adjust::histogram_adjust_owned(img.clone(), &opts, &display, None)
+                    .unwrap();
+            assert!(in_place.data() == picture.data(), "{opts:?}");
+            assert_eq!(in_place.colorimetry, picture.colorimetry);
+            assert_eq!(in_place.photometric_scale, picture.photometric_scale);
+            assert_eq!(in_place.header, picture.header);
         }
     }
 

@@ -273,6 +273,8 @@ fn decode_ldr(bytes: &[u8], png: bool) -> std::result::Result<(Codes, u32, u32, 
             .into_dimensions()
             .map_err(|e| wrap(e, "header"))?;
         check_dimensions(w as u64, h as u64, Position::None)?;
+        // Sizes the data cannot hold are refused before the decoder allocates them.
+        candela_image::ldr::check_data_size(bytes, w, h)?;
         let mut reader = image::io::Reader::with_format(Cursor::new(bytes), format);
         let mut limits = image::io::Limits::default();
         limits.max_image_width = Some(w);

@@ -92,6 +92,46 @@ pub fn clip_to_gamut(c: [f64; 3], luminance_row: [f64; 3]) -> [f64; 3] {
     clip_between(c, luminance_row, [0.0; 3], [1.0; 3]).map(|v| v.clamp(0.0, 1.0))
 }
 
+/// [`clip_to_gamut`] for a block of colours held as three planes (R, G, B), in f32, in
+/// loops that vectorise: every lane is computed and those inside the cube keep their
+/// values.
+#[inline(always)]
+pub fn clip_planes<const N: usize>(planes: &mut [[f32; N]; 3], luminance_row: [f32; 3]) {
+    let mut k = [1f32; N];
+    let mut grey = [0f32; N];
+    let mut clipped = [false; N];
+    for i in 0..N {
+        let c =
+            [planes[0][i], planes[1][i], planes[2][i]].map(|v| if v.is_nan() { 0.0 } else { v });
+        let cl = c.map(|v| v.clamp(0.0, 1.0));
+        let v = (luminance_row[0] * cl[0] + luminance_row[1] * cl[1] + luminance_row[2] * cl[2])
+            .clamp(0.0, 1.0);
+        let mut ki = 1f32;
+        let mut out = false;
+        for &ch in &c {
+            let lo = ch < 0.0;
+            let hi = ch > 1.0;
+            let bound = if lo { 0.0 } else { 1.0 };
+            let kc = (bound - v) / (ch - v);
+            ki = if lo | hi { ki.min(kc) } else { ki };
+            out |= lo | hi;
+        }
+        k[i] = ki;
+        grey[i] = v;
+        clipped[i] = out;
+        for (p, &ch) in planes.iter_mut().zip(&c) {
+            p[i] = ch;
+        }
+    }
+    for plane in planes.iter_mut() {
+        for i in 0..N {
+            let c = plane[i];
+            let mixed = (k[i] * c + (1.0 - k[i]) * grey[i]).clamp(0.0, 1.0);
+            plane[i] = if clipped[i] { mixed } else { c };
+        }
+    }
+}
+
 /// Clip a colour into the box `lower`..`upper` by desaturating toward the grey of the
 /// same brightness between the box's black and white corners (Radiance `clipgamut`
 /// with a device gamut).
@@ -213,5 +253,32 @@ mod tests {
             clip_to_gamut([f64::NAN, 0.5, 0.5], row).map(|v| v.is_nan()),
             [false; 3]
         );
+    }
+
+    #[test]
+    fn clip_planes_agree_with_the_exact_clip() {
+        // Colours inside, beyond one face, beyond several, below zero, far out, NaN.
+        let row = [0.2126f64, 0.7152, 0.0722];
+        let row32 = row.map(|v| v as f32);
+        const N: usize = 64;
+        let colour = |i: usize| -> [f32; 3] {
+            let t = i as f32 / N as f32;
+            match i % 4 {
+                0 => [0.2 + t, 0.5 * t, 0.9 - t],
+                1 => [3.0 * t, -0.3 + t, 0.4],
+                2 => [1.5, 1.2 * t, -0.5 * t],
+                _ => [20.0 * t, if i == 7 { f32::NAN } else { 0.1 }, 0.05],
+            }
+        };
+        let mut planes: [[f32; N]; 3] =
+            std::array::from_fn(|k| std::array::from_fn(|i| colour(i)[k]));
+        clip_planes(&mut planes, row32);
+        for i in 0..N {
+            let want = clip_to_gamut(colour(i).map(|v| v as f64), row);
+            let got = planes.map(|p| p[i]);
+            for (g, w) in got.iter().zip(want) {
+                assert!((*g as f64 - w).abs() < 1e-6, "{i}: {got:?} vs {want:?}");
+            }
+        }
     }
 }

@@ -69,45 +69,25 @@ pub fn box_downsample(
     fw: usize,
     fh: usize,
 ) -> FovealImage {
-    let x_c = fw as f64 / width as f64;
-    let y_r = fh as f64 / height as f64;
-    let xbrad = (width / fw / 2 + 1) as i64;
-    let ybrad = (height / fh / 2 + 1) as i64;
-    let data: Vec<[f32; 3]> = (0..fw * fh)
-        .into_par_iter()
-        .map(|i| {
-            let (c, r) = (i % fw, i / fw);
-            let xcent = ((c as f64 + 0.5) * width as f64 / fw as f64) as i64;
-            let ycent = ((r as f64 + 0.5) * height as f64 / fh as f64) as i64;
-            let mut sum = [0.0f32; 3];
-            let mut n = 0u32;
-            for y in (ycent + 1 - ybrad)..=(ycent + ybrad) {
-                if y < 0 {
-                    continue;
-                }
-                if y >= height as i64 {
-                    break;
-                }
-                let d = if y_r < 1.0 {
-                    y_r * y as f64 - (r as f64 + 0.5)
-                } else {
-                    (y - ycent) as f64
-                };
-                if d < -0.5 {
-                    continue;
-                }
-                if d >= 0.5 {
-                    break;
-                }
-                let row = &rgb[y as usize * width * 3..(y as usize + 1) * width * 3];
-                for x in (xcent + 1 - xbrad)..=(xcent + xbrad) {
-                    if x < 0 || x >= width as i64 {
+    // The pixels of each cell: a window about its centre, less those whose scaled
+    // position falls outside the cell. The tests only grow with the coordinate, so each
+    // cell is a range of columns times a range of rows, found once per column and row.
+    let cells = |n_out: usize, n_in: usize| -> Vec<(usize, usize)> {
+        let scale = n_out as f64 / n_in as f64;
+        let brad = (n_in / n_out / 2 + 1) as i64;
+        (0..n_out)
+            .map(|c| {
+                let cent = ((c as f64 + 0.5) * n_in as f64 / n_out as f64) as i64;
+                let mut range = (0usize, 0usize);
+                let mut first = true;
+                for i in (cent + 1 - brad)..=(cent + brad) {
+                    if i < 0 || i >= n_in as i64 {
                         continue;
                     }
-                    let d = if x_c < 1.0 {
-                        x_c * x as f64 - (c as f64 + 0.5)
+                    let d = if scale < 1.0 {
+                        scale * i as f64 - (c as f64 + 0.5)
                     } else {
-                        (x - xcent) as f64
+                        (i - cent) as f64
                     };
                     if d < -0.5 {
                         continue;
@@ -115,13 +95,24 @@ pub fn box_downsample(
                     if d >= 0.5 {
                         break;
                     }
-                    let p = &row[x as usize * 3..x as usize * 3 + 3];
-                    sum[0] += p[0];
-                    sum[1] += p[1];
-                    sum[2] += p[2];
-                    n += 1;
+                    if first {
+                        range = (i as usize, i as usize + 1);
+                        first = false;
+                    } else {
+                        range.1 = i as usize + 1;
+                    }
                 }
-            }
+                range
+            })
+            .collect()
+    };
+    let (columns, rows) = (cells(fw, width), cells(fh, height));
+    let data: Vec<[f32; 3]> = (0..fw * fh)
+        .into_par_iter()
+        .map(|i| {
+            let ((x0, x1), (y0, y1)) = (columns[i % fw], rows[i / fw]);
+            let mut sum = cell_sum(rgb, width, (x0, x1), (y0, y1));
+            let n = (x1 - x0) * (y1 - y0);
             if n > 1 {
                 let k = 1.0 / n as f32;
                 sum = [sum[0] * k, sum[1] * k, sum[2] * k];
@@ -133,6 +124,28 @@ pub fn box_downsample(
         width: fw,
         height: fh,
         data,
+    }
+}
+
+candela_image::cpu_dispatch! {
+    /// Sum of the pixels of columns `x0..x1` and rows `y0..y1`, with four running sums a
+    /// channel (pixels taken four at a time), so that the additions overlap.
+    fn cell_sum(rgb: &[f32], width: usize, columns: (usize, usize), rows: (usize, usize)) -> [f32; 3] {
+        let mut acc = [0f32; 12];
+        for y in rows.0..rows.1 {
+            let line = &rgb[(y * width + columns.0) * 3..(y * width + columns.1) * 3];
+            let quads = line.chunks_exact(12);
+            let rest = quads.remainder();
+            for q in quads {
+                for k in 0..12 {
+                    acc[k] += q[k];
+                }
+            }
+            for (k, &v) in rest.iter().enumerate() {
+                acc[k] += v;
+            }
+        }
+        std::array::from_fn(|c| (acc[c] + acc[3 + c]) + (acc[6 + c] + acc[9 + c]))
     }
 }
 
@@ -178,6 +191,80 @@ mod tests {
             ..View::default()
         };
         assert!((effective_view(Some(&par), 10, 10, 1.0).horiz - 40.0).abs() < 1e-4);
+    }
+
+    /// The box filter pixel by pixel: every pixel of a window about each cell's centre
+    /// tested on its scaled position.
+    fn reference_box(
+        rgb: &[f32],
+        width: usize,
+        height: usize,
+        fw: usize,
+        fh: usize,
+    ) -> Vec<[f32; 3]> {
+        let inside = |i: i64, n_in: usize, n_out: usize, c: usize| {
+            let scale = n_out as f64 / n_in as f64;
+            let cent = ((c as f64 + 0.5) * n_in as f64 / n_out as f64) as i64;
+            let brad = (n_in / n_out / 2 + 1) as i64;
+            let d = if scale < 1.0 {
+                scale * i as f64 - (c as f64 + 0.5)
+            } else {
+                (i - cent) as f64
+            };
+            i >= 0
+                && i < n_in as i64
+                && (cent + 1 - brad..=cent + brad).contains(&i)
+                && (-0.5..0.5).contains(&d)
+        };
+        (0..fw * fh)
+            .map(|k| {
+                let (c, r) = (k % fw, k / fw);
+                let mut sum = [0f32; 3];
+                let mut n = 0;
+                for y in 0..height {
+                    for x in 0..width {
+                        if inside(y as i64, height, fh, r) && inside(x as i64, width, fw, c) {
+                            for ch in 0..3 {
+                                sum[ch] += rgb[(y * width + x) * 3 + ch];
+                            }
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 1 {
+                    let k = 1.0 / n as f32;
+                    sum = sum.map(|v| v * k);
+                }
+                rgbe_to_float(float_to_rgbe(sum))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn cell_ranges_equal_the_pixel_tests() {
+        for (w, h, fw, fh) in [
+            (97, 61, 13, 7),
+            (40, 30, 40, 30),
+            (5, 3, 8, 6),
+            (64, 32, 3, 2),
+            (101, 7, 2, 2),
+        ] {
+            let rgb: Vec<f32> = (0..w * h * 3)
+                .map(|i| ((i * 7919) % 1013) as f32 * 0.01)
+                .collect();
+            let got = box_downsample(&rgb, w, h, fw, fh);
+            // The sums are taken in another order, so an RGBE rounding may differ by one
+            // step (1/128 of the largest channel at most); a pixel too many or too few
+            // moves these averages by several per cent.
+            let want = reference_box(&rgb, w, h, fw, fh);
+            for (g, r) in got.data.iter().zip(&want) {
+                let step = r.iter().fold(0f32, |a, &v| a.max(v)) / 128.0;
+                assert!(
+                    g.iter().zip(r).all(|(a, b)| (a - b).abs() <= step),
+                    "{w}x{h} -> {fw}x{fh}: {g:?} vs {r:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -319,20 +319,31 @@ impl BrightnessMap {
                 f(b)
             })
             .collect();
+        // The f32 table: nodes at the luminances whose low `shift` bits are zero, from
+        // the cell of the black limit to the cell after the white limit's, at least as
+        // many a factor of two as the nodes above have (2^k, k = 6..13).
+        let black_at = ((self.b_min + 1e-6).exp() as f32).max(L_MIN as f32);
+        let white_from = ((self.b_max - 1e-6).exp() as f32).max(black_at);
+        let octaves = ((white_from / black_at) as f64).log2().max(1.0);
+        let per_octave = (n as f64 / octaves).log2().ceil().clamp(6.0, 13.0) as u32;
+        let shift = 23 - per_octave;
+        let first = black_at.to_bits() >> shift;
+        let last = (white_from.to_bits() >> shift) - first;
+        let nodes = (first..=first + last + 1)
+            .map(|i| {
+                let lw = f32::from_bits(i << shift) as f64;
+                let b = lw.ln().clamp(self.b_min + 2e-6, self.b_max - 2e-6);
+                f(b) as f32
+            })
+            .collect();
         let lanes = Lanes {
-            lw_min: L_MIN as f32,
-            b_min: self.b_min as f32,
-            inv_step: (1.0 / step) as f32,
-            black_below: (self.b_min + 1e-6) as f32,
-            white_from: (self.b_max - 1e-6) as f32,
+            shift,
+            first,
+            last,
+            black_at,
+            white_from,
             high_end: k as f32,
-            values: {
-                let mut v = Box::new([0f32; MultiplierTable::NODES + 2]);
-                for (a, &b) in v.iter_mut().zip(&values) {
-                    *a = b as f32;
-                }
-                v
-            },
+            nodes,
         };
         MultiplierTable {
             b_min: self.b_min,
@@ -357,80 +368,69 @@ pub struct MultiplierTable {
     lanes: Lanes,
 }
 
-/// The table's constants in f32, for [`MultiplierTable::fill`].
+/// The table in f32 for [`MultiplierTable::fill`], indexed by the bits of the luminance
+/// itself, without a logarithm: the nodes lie at the f32 values whose lowest `shift`
+/// bits are zero (2^(23 − shift) a factor of two, at least as fine as the f64 table's
+/// nodes), and within a cell, whose values share an exponent, the low bits are linear
+/// in the luminance.
 #[derive(Debug, Clone)]
 struct Lanes {
-    lw_min: f32,
-    b_min: f32,
-    inv_step: f32,
-    black_below: f32,
+    /// Mantissa bits below the cell index.
+    shift: u32,
+    /// Cell of the first node, `bits >> shift`.
+    first: u32,
+    /// Index of the last cell.
+    last: u32,
+    /// Luminances at or below: black (Ld = Ldmin, and below [`L_MIN`]).
+    black_at: f32,
+    /// Luminances from here: white (Ld = Ldmax).
     white_from: f32,
     high_end: f32,
-    /// The nodes, padded so that a clamped index and the next need no bounds check.
-    values: Box<[f32; MultiplierTable::NODES + 2]>,
-}
-
-/// Natural logarithm of a positive, finite or infinite f32 without a library call, so
-/// that a loop of them vectorises: `x = 2^e m` with m in [√½, √2), and
-/// `ln m = 2 atanh s`, `s = (m − 1)/(m + 1)`, |s| ≤ 0.172, by its odd series to s⁹
-/// (truncation under 1e-9). Within 3e-7 absolute of `f32::ln` (test).
-#[inline(always)]
-fn ln_f32(x: f32) -> f32 {
-    const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
-    const LN2_HI: f32 = 0.693_145_75; // ln 2 to 17 bits: e · LN2_HI is exact
-    const LN2_LO: f32 = 1.428_606_8e-6;
-    let t = x.to_bits().wrapping_sub(SQRT_HALF_BITS);
-    let e = (t as i32 >> 23) as f32;
-    let m = f32::from_bits((t & 0x007f_ffff) + SQRT_HALF_BITS);
-    let s = (m - 1.0) / (m + 1.0);
-    let s2 = s * s;
-    let series = s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 * (1.0 / 9.0))));
-    let ln_m = 2.0 * s + 2.0 * s * series;
-    e * LN2_HI + (ln_m + e * LN2_LO)
+    /// The multiplier at each node, one past the last cell.
+    nodes: Vec<f32>,
 }
 
 impl MultiplierTable {
     /// Table size.
     pub const NODES: usize = 16384;
 
-    /// [`MultiplierTable::at`] for many luminances at once, in f32 (a loop that
-    /// vectorises): `out[i]` is the multiplier at `lw[i]`, within 1e-5 relative of `at`.
+    /// [`MultiplierTable::at`] for many luminances at once, in f32 (loops that
+    /// vectorise): `out[i]` is the multiplier at `lw[i]`, linearly interpolated in the
+    /// luminance between nodes at most 0.14 % apart (as close to the exact mapping as
+    /// `at`).
     #[inline(always)]
     pub fn fill(&self, lw: &[f32], out: &mut [f32]) {
-        // Three loops per chunk: the logarithms and cell positions (vector code), the
+        // Three loops per chunk: the cells and fractions from the bits (vector code), the
         // table reads (scalar), and the blend and limits (vector code); one loop with
         // the reads inside would stay scalar.
         const CHUNK: usize = 64;
-        const TOP: usize = MultiplierTable::NODES;
         let t = &self.lanes;
+        let low = (1u32 << t.shift) - 1;
+        let scale = 1.0 / (1u32 << t.shift) as f32;
         for (out, lw) in out.chunks_mut(CHUNK).zip(lw.chunks(CHUNK)) {
-            let mut b = [0f32; CHUNK];
+            let mut cell = [0u32; CHUNK];
             let mut x = [0f32; CHUNK];
-            for ((b, x), &l) in b.iter_mut().zip(x.iter_mut()).zip(lw) {
-                *b = ln_f32(l.max(t.lw_min));
-                // In 0..=TOP (b is finite: ln_f32(inf) is 88.7).
-                *x = ((*b - t.b_min) * t.inv_step).clamp(0.0, TOP as f32);
+            for ((cell, x), &l) in cell.iter_mut().zip(x.iter_mut()).zip(lw) {
+                let bits = l.to_bits();
+                // Out of range (black, white, NaN) lands in a valid cell and is replaced.
+                *cell = (bits >> t.shift).wrapping_sub(t.first).min(t.last);
+                *x = (bits & low) as f32 * scale;
             }
             let mut v0 = [0f32; CHUNK];
             let mut dv = [0f32; CHUNK];
-            for ((x, v0), dv) in x.iter_mut().zip(v0.iter_mut()).zip(dv.iter_mut()) {
-                let i = (*x as u32 as usize).min(TOP - 1);
-                *v0 = t.values[i];
-                *dv = t.values[i + 1] - t.values[i];
-                *x -= i as f32;
+            for ((&c, v0), dv) in cell.iter().zip(v0.iter_mut()).zip(dv.iter_mut()) {
+                let c = c as usize;
+                *v0 = t.nodes[c];
+                *dv = t.nodes[c + 1] - t.nodes[c];
             }
             for (k, (m, &l)) in out.iter_mut().zip(lw).enumerate() {
                 let inside = v0[k] + x[k] * dv[k];
-                let v = if b[k] >= t.white_from {
+                let v = if l >= t.white_from {
                     t.high_end / l
                 } else {
                     inside
                 };
-                *m = if b[k] <= t.black_below || !(l >= t.lw_min) {
-                    0.0
-                } else {
-                    v
-                };
+                *m = if !(l > t.black_at) { 0.0 } else { v };
             }
         }
     }
@@ -510,56 +510,46 @@ mod tests {
     }
 
     #[test]
-    fn fast_logarithm_matches_the_library() {
-        let mut x = 1e-38f32;
-        let mut worst = 0f32;
-        while x < 3e38 {
-            for v in [
-                x,
-                x.next_up(),
-                x * 1.000_123,
-                x * std::f32::consts::SQRT_2,
-                x * std::f32::consts::FRAC_1_SQRT_2,
-            ] {
-                if !v.is_normal() {
-                    continue;
-                }
-                // Two units in the last place of the result, at least 3e-7.
-                let tolerance = (2.5e-7 * v.ln().abs()).max(3e-7);
-                worst = worst.max((ln_f32(v) - v.ln()).abs() / tolerance);
-            }
-            x *= 1.0137;
-        }
-        assert!(worst <= 1.0, "{worst:e}");
-        assert!(ln_f32(f32::INFINITY) > 88.0);
-        assert_eq!(ln_f32(1.0), 0.0);
-    }
-
-    #[test]
-    fn multiplier_lanes_match_the_table() {
+    fn multiplier_lanes_match_the_mapping() {
         // Compared as display values (multiplier × luminance / k, 0..1): near black the
         // multiplier's relative error grows without bound while its effect vanishes.
+        // Both tables interpolate a mapping with kinks (the cumulative distribution is
+        // linear between bin edges), so both are first-order accurate at the kinks:
+        // within 5e-5 of the exact display value, an eightieth of an 8-bit step.
         let s = two_cluster_samples();
         let h = Histogram::from_samples(&s, |_| 1.0);
-        let m = BrightnessMap::build(&h, DisplayRange::default(), Ceiling::Human).unwrap();
+        let d = DisplayRange::default();
+        let m = BrightnessMap::build(&h, d, Ceiling::Human).unwrap();
         let t = m.multiplier_table(179.0);
         let mut lw: Vec<f32> = (0..20_000)
             .map(|i| (h.b_min - 1.0 + (h.b_max - h.b_min + 2.0) * i as f64 / 20_000.0).exp() as f32)
             .collect();
-        lw.extend([0.0, 1e-9, 1e-7, 3e38]);
+        lw.extend([0.0, 1e-9, 1e-7, 3e38, f32::NAN]);
         let mut got = vec![0f32; lw.len()];
         t.fill(&lw, &mut got);
+        let mut worst = [0f64; 2];
         for (&l, &g) in lw.iter().zip(&got) {
-            let want = t.at(l as f64) * l as f64 / 179.0;
-            let have = g as f64 * l as f64 / 179.0;
-            let at_black_edge = ((l as f64).ln() - h.b_min).abs() < 1e-5;
-            if !at_black_edge {
-                assert!((have - want).abs() <= 2e-6, "{l}: {have} vs {want}");
+            let l = l as f64;
+            if !(l > 0.0) || (l.ln() - h.b_min).abs() < 1e-5 || (l.ln() - h.b_max).abs() < 1e-5 {
+                // No luminance, or at a limit, where the mapping steps.
+                assert!(g == 0.0 || l.is_finite(), "{l}: {g}");
+                continue;
             }
+            let exact = if l.ln() <= h.b_min {
+                0.0
+            } else {
+                (m.display_luminance(l) - d.ld_min()) / (d.ld_max - d.ld_min())
+            };
+            worst[0] = worst[0].max((g as f64 * l / 179.0 - exact).abs());
+            worst[1] = worst[1].max((t.at(l) * l / 179.0 - exact).abs());
         }
-        let mut inf = [0f32];
-        t.fill(&[f32::INFINITY], &mut inf);
-        assert_eq!(inf[0], 0.0);
+        assert!(
+            worst[0] < 5e-5 && worst[1] < 5e-5,
+            "lanes, table: {worst:?}"
+        );
+        let mut ends = [0f32; 3];
+        t.fill(&[f32::INFINITY, 0.0, f32::NAN], &mut ends);
+        assert_eq!(ends, [0.0; 3]);
     }
 
     #[test]

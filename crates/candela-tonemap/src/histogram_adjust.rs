@@ -18,10 +18,11 @@ use crate::error::{Result, TonemapError};
 use crate::foveal::{self, FovealImage};
 use crate::histogram::{BrightnessMap, Ceiling, Histogram, BINS};
 use crate::mesopic::{ColourLoss, ScotopicModel};
-use crate::pixel_pass::{Output, RowMapper, RowScratch, Scale, Veil};
+use crate::pixel_pass::{Output, PixelSteps, RowMapper, RowScratch, Scale, Veil};
 use crate::point_samples::{self, Drand48};
 use crate::veil;
 use crate::vision;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Equal-energy white luminous efficacy of Radiance RGB, lm/W (the 179 of pcond).
 const RADIANCE_EFFICACY: f64 = candela_color::photometry::RADIANCE_WHITE_EFFICACY_LM_PER_W;
@@ -275,13 +276,61 @@ pub fn histogram_adjust_calibrated(
         .timings
         .push(("pixels", clock.elapsed().as_secs_f64()));
     let mut result = Image::from_data(img.width(), img.height(), Channels::Rgb, out)?;
-    result.colorimetry = display.colorimetry;
-    result.photometric_scale = display.range.ld_max;
-    result.exposure = 1.0;
     result.view = img.view.clone();
     result.pixel_aspect = img.pixel_aspect;
     result.header = img.header.clone();
-    Ok((result, report))
+    Ok((as_display_picture(result, display), report))
+}
+
+/// As [`histogram_adjust_calibrated`], taking the picture: its pixels are mapped in
+/// place (when it holds clean RGB), so that no second picture is allocated.
+pub fn histogram_adjust_owned(
+    img: Image,
+    opts: &Options,
+    display: &Display,
+    calibration: Option<&MacbethCalibration>,
+) -> Result<(Image, Report)> {
+    let clock = std::time::Instant::now();
+    let cleaned = match clean_rgb(&img) {
+        std::borrow::Cow::Borrowed(_) => None,
+        std::borrow::Cow::Owned(v) => Some(v),
+    };
+    let input_time = clock.elapsed().as_secs_f64();
+    let (steps, mut report) = {
+        let rgb = cleaned.as_deref().unwrap_or(img.data());
+        prepare_steps(&img, rgb, opts, display, calibration)?
+    };
+    report.timings[0].1 += input_time;
+    let clock = std::time::Instant::now();
+    let mut work = match cleaned {
+        Some(data) => {
+            let mut out = Image::from_data(img.width(), img.height(), Channels::Rgb, data)?;
+            out.view = img.view;
+            out.pixel_aspect = img.pixel_aspect;
+            out.header = img.header;
+            out
+        }
+        None => img,
+    };
+    let w = steps.width;
+    work.data_mut()
+        .par_chunks_mut(w * 3)
+        .enumerate()
+        .for_each_init(RowScratch::default, |scratch, (y, row)| {
+            steps.map_in_place(y, row, scratch)
+        });
+    report
+        .timings
+        .push(("pixels", clock.elapsed().as_secs_f64()));
+    Ok((as_display_picture(work, display), report))
+}
+
+/// Label mapped values as display values: the display's colorimetry, Ldmax per unit.
+fn as_display_picture(mut img: Image, display: &Display) -> Image {
+    img.colorimetry = display.colorimetry;
+    img.photometric_scale = display.range.ld_max;
+    img.exposure = 1.0;
+    img
 }
 
 /// Histogram adjustment up to the pixel pass: every picture-wide step (foveal image,
@@ -294,6 +343,22 @@ pub fn prepare<'a>(
     display: &Display,
     calibration: Option<&'a MacbethCalibration>,
 ) -> Result<(RowMapper<'a>, Report)> {
+    let clock = std::time::Instant::now();
+    let rgb = clean_rgb(img);
+    let input_time = clock.elapsed().as_secs_f64();
+    let (steps, mut report) = prepare_steps(img, &rgb, opts, display, calibration)?;
+    report.timings[0].1 += input_time;
+    Ok((RowMapper { steps, rgb }, report))
+}
+
+/// [`prepare`] on the picture's cleaned RGB values `rgb`.
+fn prepare_steps<'a>(
+    img: &Image,
+    rgb: &[f32],
+    opts: &Options,
+    display: &Display,
+    calibration: Option<&'a MacbethCalibration>,
+) -> Result<(PixelSteps<'a>, Report)> {
     let range = display.range;
     let usable = |v: f64, min: f64| v > min && v.is_finite();
     if !(usable(range.ld_max, 0.0) && usable(range.ld_dyn, 1.0)) {
@@ -332,7 +397,6 @@ pub fn prepare<'a>(
     let lap = |name: &'static str, timings: &mut Vec<(&'static str, f64)>| {
         timings.push((name, clock.elapsed().as_secs_f64()));
     };
-    let rgb = clean_rgb(img);
     lap("input", &mut timings);
 
     let mut notes = Vec::new();
@@ -349,8 +413,6 @@ pub fn prepare<'a>(
     let view = foveal::effective_view(parsed.as_ref(), img.width(), img.height(), img.pixel_aspect);
     let proj = view.projection()?;
     let (fw, fh) = foveal::foveal_size(&proj);
-    let mut fov = foveal::box_downsample(&rgb, w, h, fw, fh);
-
     let weight = |i: usize| {
         if opts.centre_weighted {
             centre_weight(i % fw, i / fw, fw, fh)
@@ -358,92 +420,109 @@ pub fn prepare<'a>(
             1.0
         }
     };
-    // pcond's random pixels (Radiance constants), drawn once for each histogram.
+    // pcond's random pixels (Radiance constants), drawn once for each histogram. Each
+    // draw is a serial walk over the picture that depends only on the picture and the
+    // generator's state, so both run, one after the other, on a thread of their own
+    // from the start: the first beside the box filter, the second (when a veil is asked
+    // for, which may still be skipped) beside the tests and the veil sum; the same
+    // pixels, in the same order, as pcond draws them.
     let n_points = fw * fh * 16;
     let draw_points = opts.constants.pcond_compatible;
-    let mut rng = Drand48::default();
-    let first_points = if draw_points {
-        point_samples::draw(&rgb, w, h, n_points, &mut rng, lum)
-    } else {
-        Vec::new()
-    };
+    let second_wanted = draw_points && opts.veil;
+    let stop_flag = AtomicBool::new(false);
+    let stop = &stop_flag;
+    let share = opts.constants.veil_share;
     let hist_of = |fov: &FovealImage, points: &[f32]| {
         let lw: Vec<f64> = fov.data.iter().map(|&c| lum(c)).collect();
         (Histogram::with_point_samples(&lw, weight, points), lw)
     };
-    let (mut hist, mut lw) = hist_of(&fov, &first_points);
-    lap("foveal image and histogram", &mut timings);
-
-    let mut applied = *opts;
-    applied.linear |= opts.exposure.is_some();
-    let world_range = hist.b_max - hist.b_min;
-    let display_range = range.ld_dyn.ln();
-    if world_range <= display_range && !applied.linear {
-        applied.linear = true;
-        notes.push("the display range holds the world range: linear mapping".into());
-    }
-    if applied.veil && world_range < 4.5 {
-        applied.veil = false;
-        notes.push(format!(
-            "veil skipped: world range {:.2} log units is under 4.5",
-            world_range
-        ));
-    }
-    if applied.acuity || applied.colour {
-        let mut left = hist.total * 0.05;
-        let mut i = 0;
-        while i < BINS {
-            left -= hist.bins[i];
-            if left <= 0.0 {
-                break;
-            }
-            i += 1;
-        }
-        let l5 = (hist.b_min + (i as f64 + 0.5) * hist.bin_width()).exp();
-        let pixels_per_degree = (w as f64 / proj.h_size + h as f64 / proj.v_size)
-            / (2.0 * 180.0 / std::f64::consts::PI);
-        if applied.acuity && vision::acuity(l5) >= pixels_per_degree {
-            applied.acuity = false;
-            notes.push(format!(
-                "acuity skipped: at {l5:.3e} cd/m2 (5th percentile) the eye resolves {:.1} cycles/degree, finer than the picture's {pixels_per_degree:.1} pixels/degree",
-                vision::acuity(l5)
-            ));
-        }
-        if applied.colour && l5 >= vision::TOP_MESOPIC {
-            applied.colour = false;
-            notes.push(format!(
-                "colour loss skipped: the 5th percentile {l5:.3e} cd/m2 is photopic"
-            ));
-        }
-    }
-
-    let dirs = if applied.veil || applied.acuity {
-        foveal::sample_directions(&proj, fw, fh)
-    } else {
-        Vec::new()
-    };
-    let share = opts.constants.veil_share;
-    let veil_img = if applied.veil {
-        // The second draw is a serial walk over the picture that depends only on the
-        // picture and the generator's state, so it runs on a thread of its own while
-        // the veil is summed (the same pixels, in the same order, as drawn after it).
-        let (v, points) = std::thread::scope(|scope| {
-            let second = draw_points
-                .then(|| scope.spawn(|| point_samples::draw(&rgb, w, h, n_points, &mut rng, lum)));
-            let v = veil::compute(&fov, &dirs, share);
-            let points = second
-                .map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .unwrap_or_default();
-            (v, points)
+    let (fov, hist, lw, mut applied, dirs, veil_img) = std::thread::scope(|scope| {
+        let (first_tx, first_rx) = std::sync::mpsc::channel();
+        let walker = draw_points.then(|| {
+            scope.spawn(move || {
+                let mut rng = Drand48::default();
+                let first = point_samples::draw(rgb, w, h, n_points, &mut rng, lum);
+                // The receiver only goes away by a panic, which the join reports.
+                let _ = first_tx.send(first);
+                second_wanted
+                    .then(|| point_samples::draw_unless(rgb, w, h, n_points, &mut rng, lum, stop))
+            })
         });
-        veil::add_to_samples(&mut fov, &v, share);
-        (hist, lw) = hist_of(&fov, &points);
-        Some(v)
-    } else {
-        None
-    };
+        let mut fov = foveal::box_downsample(rgb, w, h, fw, fh);
+        // Nothing arrives only when the walker panicked: the join below reports it.
+        let first_points = first_rx.recv().unwrap_or_default();
+        let join_walker = || {
+            walker
+                .map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .unwrap_or_default()
+        };
+        let (mut hist, mut lw) = hist_of(&fov, &first_points);
+        lap("foveal image and histogram", &mut timings);
+        let mut applied = *opts;
+        applied.linear |= opts.exposure.is_some();
+        let world_range = hist.b_max - hist.b_min;
+        let display_range = range.ld_dyn.ln();
+        if world_range <= display_range && !applied.linear {
+            applied.linear = true;
+            notes.push("the display range holds the world range: linear mapping".into());
+        }
+        if applied.veil && world_range < 4.5 {
+            applied.veil = false;
+            notes.push(format!(
+                "veil skipped: world range {:.2} log units is under 4.5",
+                world_range
+            ));
+        }
+        if applied.acuity || applied.colour {
+            let mut left = hist.total * 0.05;
+            let mut i = 0;
+            while i < BINS {
+                left -= hist.bins[i];
+                if left <= 0.0 {
+                    break;
+                }
+                i += 1;
+            }
+            let l5 = (hist.b_min + (i as f64 + 0.5) * hist.bin_width()).exp();
+            let pixels_per_degree = (w as f64 / proj.h_size + h as f64 / proj.v_size)
+                / (2.0 * 180.0 / std::f64::consts::PI);
+            if applied.acuity && vision::acuity(l5) >= pixels_per_degree {
+                applied.acuity = false;
+                notes.push(format!(
+                    "acuity skipped: at {l5:.3e} cd/m2 (5th percentile) the eye resolves {:.1} cycles/degree, finer than the picture's {pixels_per_degree:.1} pixels/degree",
+                    vision::acuity(l5)
+                ));
+            }
+            if applied.colour && l5 >= vision::TOP_MESOPIC {
+                applied.colour = false;
+                notes.push(format!(
+                    "colour loss skipped: the 5th percentile {l5:.3e} cd/m2 is photopic"
+                ));
+            }
+        }
 
-    lap("veil", &mut timings);
+        let dirs = if applied.veil || applied.acuity {
+            foveal::sample_directions(&proj, fw, fh)
+        } else {
+            Vec::new()
+        };
+
+        if !applied.veil {
+            stop.store(true, Ordering::Relaxed);
+        }
+        let veil_img = if applied.veil {
+            let v = veil::compute(&fov, &dirs, share);
+            let points = join_walker().unwrap_or_default();
+            veil::add_to_samples(&mut fov, &v, share);
+            (hist, lw) = hist_of(&fov, &points);
+            Some(v)
+        } else {
+            join_walker();
+            None
+        };
+        lap("veil", &mut timings);
+        (fov, hist, lw, applied, dirs, veil_img)
+    });
     let ceiling = if applied.contrast {
         Ceiling::Human
     } else {
@@ -477,13 +556,11 @@ pub fn prepare<'a>(
         None
     };
 
-    let acuity = if applied.acuity {
+    let acuity = applied.acuity.then(|| {
         let amap = AcuityMap::new(&fov, &lw, &dirs, w, h);
-        let pyr = Pyramid::build(&rgb, w, h, amap.levels_needed());
-        Some((amap, pyr))
-    } else {
-        None
-    };
+        let pyr = Pyramid::build(rgb, w, h, amap.levels_needed());
+        (amap, pyr)
+    });
     let colour = applied.colour.then(|| {
         ColourLoss::new(
             to_xyz,
@@ -515,16 +592,15 @@ pub fn prepare<'a>(
         last = cum;
     }
     let f32_row = |r: [f64; 3]| r.map(|v| v as f32);
-    let mapper = RowMapper {
+    let steps = PixelSteps {
         width: w,
         height: h,
         acuity,
         veil: veil_img.map(|image| Veil {
-            columns: veil::row_positions(w, &image),
+            positions: veil::row_positions(w, &image),
             image,
             share,
         }),
-        colour_y: f32_row(to_xyz.0[1].map(|v| v * cdu)),
         colour,
         luminance: f32_row(k.map(|v| v * cdu)),
         scale: match (table, linear_scale) {
@@ -542,7 +618,6 @@ pub fn prepare<'a>(
                 grey_row: y_row,
             },
         },
-        rgb,
     };
     let report = Report {
         view,
@@ -556,7 +631,7 @@ pub fn prepare<'a>(
         display: *display,
         timings,
     };
-    Ok((mapper, report))
+    Ok((steps, report))
 }
 
 #[cfg(test)]

@@ -26,5 +26,6 @@ pub use display::Display;
 pub use error::{Result, TonemapError};
 pub use histogram::DisplayRange;
 pub use histogram_adjust::{
-    histogram_adjust, histogram_adjust_calibrated, Constants, Options, Report,
+    histogram_adjust, histogram_adjust_calibrated, histogram_adjust_owned, Constants, Options,
+    Report,
 };

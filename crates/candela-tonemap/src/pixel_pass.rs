@@ -2,22 +2,24 @@
 //! picture row through acuity loss, the veil (Eq. 11), colour loss (Eq. 13), the
 //! brightness mapping (Eq. 4) and the conversion to display RGB with its gamut clip.
 //!
-//! Rows are mapped one at a time into a caller's buffer, so that a writer can take
-//! them straight to 8-bit codes without a second picture in memory. The arithmetic is in
-//! f32 over blocks of [`BLOCK`] pixels held as three planes, which the compiler turns
-//! into vector loops (AVX2 where the CPU has it); pixels that leave the display gamut
-//! and the rare colour-loss and calibration steps go through the exact f64 paths.
+//! Rows are mapped one at a time, in place or into a caller's buffer, so that a writer
+//! can take them straight to 8-bit codes, and an HDR picture needs no second picture in
+//! memory. The arithmetic is in f32 over blocks of [`BLOCK`] pixels held as three
+//! planes, which the compiler turns into vector loops (AVX2 where the CPU has it):
+//! acuity loss (each block's pyramid levels), the veil (each run of columns between two
+//! foveal samples), colour loss and the gamut clip compute every lane and select, so
+//! that dim and saturated pixels cost what the others cost; only the calibration goes
+//! through the f64 path.
 
 use candela_color::Mat3;
 
 use crate::acuity::{AcuityMap, Pyramid};
 use crate::calibration::MacbethCalibration;
-use crate::display::clip_to_gamut;
+use crate::display::clip_planes;
 use crate::foveal::FovealImage;
 use crate::histogram::MultiplierTable;
 use crate::mesopic::ColourLoss;
-use crate::veil;
-use crate::vision;
+use crate::veil::{self, RowPositions};
 
 /// Pixels per block of the vector loops.
 const BLOCK: usize = 64;
@@ -49,45 +51,61 @@ pub(crate) enum Output<'a> {
 pub(crate) struct Veil {
     pub image: FovealImage,
     pub share: f64,
-    pub columns: Vec<(usize, f32)>,
+    pub positions: RowPositions,
 }
 
-/// Everything the row pass needs, prepared once per picture.
-pub struct RowMapper<'a> {
-    pub(crate) rgb: std::borrow::Cow<'a, [f32]>,
-    pub(crate) width: usize,
-    pub(crate) height: usize,
-    pub(crate) acuity: Option<(AcuityMap, Pyramid)>,
-    pub(crate) veil: Option<Veil>,
-    pub(crate) colour: Option<ColourLoss>,
-    /// Picture values to cd/m² of Y, for the colour-loss pre-test.
-    pub(crate) colour_y: [f32; 3],
+/// The steps of the row pass, prepared once per picture; they hold no reference to the
+/// picture, so that rows can be mapped in place.
+pub(crate) struct PixelSteps<'a> {
+    pub width: usize,
+    pub height: usize,
+    pub acuity: Option<(AcuityMap, Pyramid)>,
+    pub veil: Option<Veil>,
+    pub colour: Option<ColourLoss>,
     /// Picture values to the luminance the mapping is indexed by, cd/m².
-    pub(crate) luminance: [f32; 3],
-    pub(crate) scale: Scale,
-    pub(crate) output: Output<'a>,
+    pub luminance: [f32; 3],
+    pub scale: Scale,
+    pub output: Output<'a>,
+}
+
+/// Everything the row pass needs, prepared once per picture: the steps and the picture's
+/// (cleaned) RGB values they read.
+pub struct RowMapper<'a> {
+    pub(crate) steps: PixelSteps<'a>,
+    pub(crate) rgb: std::borrow::Cow<'a, [f32]>,
 }
 
 impl RowMapper<'_> {
     /// Picture width in pixels.
     pub fn width(&self) -> usize {
-        self.width
+        self.steps.width
     }
 
     /// Picture height in pixels.
     pub fn height(&self) -> usize {
-        self.height
+        self.steps.height
     }
 
     /// Display values (1 = Ldmax, in the display's primaries and gamut) of picture row
     /// `y` into `row` (3 · width values); `scratch` is reused between calls.
     pub fn map_row(&self, y: usize, row: &mut [f32], scratch: &mut RowScratch) {
-        map_row(self, y, row, scratch)
+        let w3 = self.steps.width * 3;
+        row.copy_from_slice(&self.rgb[y * w3..(y + 1) * w3]);
+        self.steps.map_in_place(y, row, scratch);
+    }
+}
+
+impl PixelSteps<'_> {
+    /// Picture row `y`, held in `row` (cleaned RGB), replaced by its display values.
+    pub fn map_in_place(&self, y: usize, row: &mut [f32], scratch: &mut RowScratch) {
+        map_in_place(self, y, row, scratch)
     }
 
-    /// Steps after the veil for up to [`BLOCK`] interleaved pixels.
+    /// Steps after acuity for up to [`BLOCK`] interleaved pixels: the veil (Eq. 11,
+    /// `(1 − share) L + Lv` with `Lv` from `veil`, three planes of the block's length),
+    /// colour loss, the mapping, the display matrix and the gamut clip.
     #[inline(always)]
-    fn map_block(&self, block: &mut [f32]) {
+    fn map_block(&self, block: &mut [f32], veil: Option<(f32, [&[f32]; 3])>) {
         let n = block.len() / 3;
         let mut planes = [[0f32; BLOCK]; 3];
         for (i, p) in block.chunks_exact(3).enumerate() {
@@ -95,18 +113,15 @@ impl RowMapper<'_> {
                 planes[c][i] = p[c];
             }
         }
-        if let Some(colour) = &self.colour {
-            // Only pixels below the mesopic top change; the test has a margin for
-            // rounding, and the exact step decides.
-            let top = (vision::TOP_MESOPIC * 1.001) as f32;
-            let ys = dot_planes(self.colour_y, &planes);
-            for i in (0..n).filter(|&i| ys[i] < top) {
-                let mut p = [planes[0][i], planes[1][i], planes[2][i]];
-                colour.apply(&mut p);
-                for c in 0..3 {
-                    planes[c][i] = p[c];
+        if let Some((k, lv)) = veil {
+            for (plane, lv) in planes.iter_mut().zip(lv) {
+                for (v, &l) in plane.iter_mut().zip(lv) {
+                    *v = k * *v + l;
                 }
             }
+        }
+        if let Some(colour) = &self.colour {
+            colour.apply_planes(&mut planes, n);
         }
         let mut mult = [0f32; BLOCK];
         match &self.scale {
@@ -123,17 +138,20 @@ impl RowMapper<'_> {
                 to_display,
                 grey_row,
             } => {
-                let out = to_display_planes(to_display, &planes);
+                let mut out = to_display_planes(to_display, &planes);
+                // The gamut test for the whole block (NaN fails it), then the clip when
+                // a pixel is outside.
+                let ok = |v: f32| (0.0..=1.0).contains(&v);
+                let inside = (0..n).fold(true, |a, i| {
+                    a & ok(out[0][i]) & ok(out[1][i]) & ok(out[2][i])
+                });
+                if !inside {
+                    clip_planes(&mut out, grey_row.map(|v| v as f32));
+                }
                 for (i, p) in block.chunks_exact_mut(3).enumerate() {
-                    let d = [out[0][i], out[1][i], out[2][i]];
-                    if d.iter().all(|v| (0.0..=1.0).contains(v)) {
-                        p.copy_from_slice(&d);
-                    } else {
-                        let c = clip_to_gamut(d.map(|v| v as f64), *grey_row);
-                        for k in 0..3 {
-                            p[k] = c[k] as f32;
-                        }
-                    }
+                    p[0] = out[0][i];
+                    p[1] = out[1][i];
+                    p[2] = out[2][i];
                 }
             }
             Output::Calibrated {
@@ -153,30 +171,36 @@ impl RowMapper<'_> {
 }
 
 candela_image::cpu_dispatch! {
-    /// [`RowMapper::map_row`], compiled twice (portable and AVX2).
-    fn map_row(mapper: &RowMapper<'_>, y: usize, row: &mut [f32], scratch: &mut RowScratch) {
-        let w = mapper.width;
-        match &mapper.acuity {
-            Some((amap, pyr)) => {
-                for (x, p) in row.chunks_exact_mut(3).enumerate() {
-                    p.copy_from_slice(&pyr.sample(x, y, amap.rate_at(x, y, w, mapper.height)));
-                }
-            }
-            None => row.copy_from_slice(&mapper.rgb[y * w * 3..(y + 1) * w * 3]),
+    /// [`PixelSteps::map_in_place`], compiled twice (portable and AVX2).
+    fn map_in_place(steps: &PixelSteps<'_>, y: usize, row: &mut [f32], scratch: &mut RowScratch) {
+        if let Some((amap, pyr)) = &steps.acuity {
+            amap.row_rates(y, &mut scratch.rate_line, &mut scratch.rates);
+            pyr.blur_row(y, row, &scratch.rates, &mut scratch.levels);
         }
-        if let Some(v) = &mapper.veil {
-            veil::add_to_row(
-                row,
+        // No closures here: they would be compiled apart, without the kernel's target
+        // features.
+        let mut veil_share = None;
+        if let Some(v) = &steps.veil {
+            veil::row_planes(
                 y,
-                mapper.height,
+                steps.height,
                 &v.image,
-                v.share,
-                &v.columns,
+                &v.positions,
                 &mut scratch.veil_line,
+                &mut scratch.veil,
             );
+            veil_share = Some((1.0 - v.share) as f32);
         }
-        for block in row.chunks_mut(3 * BLOCK) {
-            mapper.map_block(block);
+        for (b, block) in row.chunks_mut(3 * BLOCK).enumerate() {
+            let (start, end) = (b * BLOCK, b * BLOCK + block.len() / 3);
+            let lv = match veil_share {
+                Some(k) => {
+                    let [r, g, b] = &scratch.veil;
+                    Some((k, [&r[start..end], &g[start..end], &b[start..end]]))
+                }
+                None => None,
+            };
+            steps.map_block(block, lv);
         }
     }
 }
@@ -185,6 +209,10 @@ candela_image::cpu_dispatch! {
 #[derive(Debug, Default)]
 pub struct RowScratch {
     veil_line: Vec<[f32; 3]>,
+    veil: [Vec<f32>; 3],
+    rate_line: Vec<f32>,
+    rates: Vec<f32>,
+    levels: Vec<Vec<f32>>,
 }
 
 /// `row · (r, g, b)` for every pixel of a block.

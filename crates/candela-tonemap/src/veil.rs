@@ -35,29 +35,60 @@ const LANES: usize = 8;
 /// [`LANES`] samples: direction x, y, z and colour r, g, b.
 type SampleBlock = [[f32; LANES]; 6];
 
+/// Per-lane running sums `Σ w L` (three channels) and `Σ w`.
+type LaneSums = [[f32; LANES]; 4];
+
 candela_image::cpu_dispatch! {
-    /// Eq. 9's sums for the sample in direction `d`: `Σ wj Lj` (three channels) and
-    /// `Σ wj` over all others, with Eq. 10's weight written through the chord,
-    /// `1 − cos θ = |d − dj|² / 2`, so that it stays accurate in f32 between close
-    /// samples: `w = cos θ / |d − dj|²`. The sample itself (distance 0; distinct samples
-    /// are over half a degree apart) and those behind are left out without a branch.
-    fn weighted_sums(d: [f32; 3], blocks: &[SampleBlock]) -> [f64; 4] {
-        let mut acc = [[0.0f32; LANES]; 4];
-        for blk in blocks {
-            for l in 0..LANES {
-                let (dx, dy, dz) = (d[0] - blk[0][l], d[1] - blk[1][l], d[2] - blk[2][l]);
+    /// Eq. 9's sums for the pairs of the sample in direction `d` with colour `l` and the
+    /// samples of `blocks`, from lane `first` of the first block on: `Σ wj Lj` (three
+    /// channels) and `Σ wj` for the sample, returned, and `w Lj`-like terms for the
+    /// others, `w · l` and `w`, added to `others` (one per block). Eq. 10's weight is
+    /// written through the chord, `1 − cos θ = |d − dj|² / 2`, so that it stays
+    /// accurate in f32 between close samples: `w = cos θ / |d − dj|²`, the same for
+    /// both samples of a pair. The sample itself (distance 0; distinct samples are over
+    /// half a degree apart) and those behind are left out without a branch.
+    fn pair_sums(
+        d: [f32; 3],
+        l: [f32; 3],
+        first: usize,
+        blocks: &[SampleBlock],
+        others: &mut [LaneSums]
+    ) -> [f64; 4] {
+        #[inline(always)]
+        fn block(
+            d: [f32; 3],
+            l: [f32; 3],
+            from: usize,
+            blk: &SampleBlock,
+            acc: &mut LaneSums,
+            other: &mut LaneSums,
+        ) {
+            for k in 0..LANES {
+                let (dx, dy, dz) = (d[0] - blk[0][k], d[1] - blk[1][k], d[2] - blk[2][k]);
                 let chord2 = dx * dx + dy * dy + dz * dz;
-                let cos = d[0] * blk[0][l] + d[1] * blk[1][l] + d[2] * blk[2][l];
-                let w = if cos > 1e-6 && chord2 > 2e-9 {
+                let cos = d[0] * blk[0][k] + d[1] * blk[1][k] + d[2] * blk[2][k];
+                let w = if cos > 1e-6 && chord2 > 2e-9 && k >= from {
                     cos / chord2
                 } else {
                     0.0
                 };
-                acc[0][l] += w * blk[3][l];
-                acc[1][l] += w * blk[4][l];
-                acc[2][l] += w * blk[5][l];
-                acc[3][l] += w;
+                acc[0][k] += w * blk[3][k];
+                acc[1][k] += w * blk[4][k];
+                acc[2][k] += w * blk[5][k];
+                acc[3][k] += w;
+                other[0][k] += w * l[0];
+                other[1][k] += w * l[1];
+                other[2][k] += w * l[2];
+                other[3][k] += w;
             }
+        }
+        let mut acc = [[0.0f32; LANES]; 4];
+        let mut pairs = blocks.iter().zip(others.iter_mut());
+        if let Some((blk, other)) = pairs.next() {
+            block(d, l, first, blk, &mut acc, other);
+        }
+        for (blk, other) in pairs {
+            block(d, l, 0, blk, &mut acc, other);
         }
         acc.map(|a| a.iter().map(|&v| v as f64).sum::<f64>())
     }
@@ -69,40 +100,81 @@ pub fn compute(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> FovealImage 
     let data = if n > DIRECT_SUM_LIMIT {
         by_fft(fov, share)
     } else {
-        // Structure of arrays padded to whole lanes, in f32, with one accumulator per
-        // lane, so that the inner loop vectorises (a single running sum would force the
-        // additions into sequence). Padding lanes have zero direction, so zero weight.
-        let blocks: Vec<SampleBlock> = (0..n.div_ceil(LANES))
-            .map(|b| {
-                let mut blk = [[0.0f32; LANES]; 6];
-                for (l, j) in (b * LANES..((b + 1) * LANES).min(n)).enumerate() {
-                    for k in 0..3 {
-                        blk[k][l] = dirs[j][k] as f32;
-                        blk[3 + k][l] = fov.data[j][k];
-                    }
-                }
-                blk
-            })
-            .collect();
-        (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let di = dirs[i].map(|v| v as f32);
-                let [s0, s1, s2, wsum] = weighted_sums(di, &blocks);
-                if wsum > 1e-6 {
-                    let k = share / wsum;
-                    [(s0 * k) as f32, (s1 * k) as f32, (s2 * k) as f32]
-                } else {
-                    [s0 as f32, s1 as f32, s2 as f32]
-                }
-            })
-            .collect()
+        direct(fov, dirs, share)
     };
     FovealImage {
         width: fov.width,
         height: fov.height,
         data,
     }
+}
+
+/// The direct sum of [`compute`]. Each pair is weighed once (the weight is symmetric)
+/// and its terms go to both samples: sample i takes the samples after it as lanes of a
+/// block, and adds its own terms to theirs. The samples are split into a fixed number
+/// of ranges of equal work (the later a sample, the fewer pairs it starts), summed in
+/// parallel, each with its own sums for the later samples, and those are added up in
+/// order, so that the result does not depend on the threads.
+fn direct(fov: &FovealImage, dirs: &[[f64; 3]], share: f64) -> Vec<[f32; 3]> {
+    let n = fov.width * fov.height;
+    // Structure of arrays padded to whole lanes, in f32, with one accumulator per lane,
+    // so that the inner loop vectorises (a single running sum would force the
+    // additions into sequence). Padding lanes have zero direction, so zero weight.
+    let blocks: Vec<SampleBlock> = (0..n.div_ceil(LANES))
+        .map(|b| {
+            let mut blk = [[0.0f32; LANES]; 6];
+            for (l, j) in (b * LANES..((b + 1) * LANES).min(n)).enumerate() {
+                for k in 0..3 {
+                    blk[k][l] = dirs[j][k] as f32;
+                    blk[3 + k][l] = fov.data[j][k];
+                }
+            }
+            blk
+        })
+        .collect();
+    const RANGES: usize = 16;
+    let bounds: Vec<usize> = (0..=RANGES)
+        .map(|k| {
+            let left = (1.0 - k as f64 / RANGES as f64).max(0.0).sqrt();
+            ((n as f64 * (1.0 - left)).round() as usize).min(n)
+        })
+        .collect();
+    let parts: Vec<(Vec<[f64; 4]>, Vec<LaneSums>)> = bounds
+        .par_windows(2)
+        .map(|r| {
+            let mut others = vec![[[0.0f32; LANES]; 4]; blocks.len()];
+            let own = (r[0]..r[1])
+                .map(|i| {
+                    let (b, first) = (i / LANES, i % LANES + 1);
+                    let di = dirs[i].map(|v| v as f32);
+                    pair_sums(di, fov.data[i], first, &blocks[b..], &mut others[b..])
+                })
+                .collect();
+            (own, others)
+        })
+        .collect();
+    let mut sums: Vec<[f64; 4]> = parts
+        .iter()
+        .flat_map(|(own, _)| own.iter().copied())
+        .collect();
+    for (_, others) in &parts {
+        for (i, s) in sums.iter_mut().enumerate() {
+            let lanes = &others[i / LANES];
+            for c in 0..4 {
+                s[c] += lanes[c][i % LANES] as f64;
+            }
+        }
+    }
+    sums.iter()
+        .map(|&[s0, s1, s2, wsum]| {
+            if wsum > 1e-6 {
+                let k = share / wsum;
+                [(s0 * k) as f32, (s1 * k) as f32, (s2 * k) as f32]
+            } else {
+                [s0 as f32, s1 as f32, s2 as f32]
+            }
+        })
+        .collect()
 }
 
 /// Eq. 12: adaptation samples `(1 − share) L + Lv`.
@@ -127,43 +199,61 @@ pub fn foveal_coordinate(i: usize, n: usize, m: usize) -> (usize, f64) {
     (k as usize, t - k as f64)
 }
 
-/// Precomputed horizontal interpolation positions for [`add_to_row`]: (lower sample,
-/// fraction).
-pub fn row_positions(width: usize, veil: &FovealImage) -> Vec<(usize, f32)> {
-    (0..width)
-        .map(|x| {
-            let (k, f) = foveal_coordinate(x, width, veil.width);
-            (k, f as f32)
-        })
-        .collect()
+/// Horizontal interpolation positions for [`row_planes`]: for each picture column the
+/// fraction toward the next foveal sample, and the runs of columns that lie between the
+/// same two samples (lower sample, first column, end column).
+#[derive(Debug, Clone)]
+pub struct RowPositions {
+    fractions: Vec<f32>,
+    runs: Vec<(usize, usize, usize)>,
 }
 
-/// Eq. 11 for one picture row: `(1 − share) Lp + Lv(k)`, the veil interpolated
-/// bilinearly between the four nearest foveal samples, in f32. `columns` comes from
-/// [`row_positions`]; `line` is scratch space.
+/// [`RowPositions`] of a picture `width` pixels wide over `veil`.
+pub fn row_positions(width: usize, veil: &FovealImage) -> RowPositions {
+    let mut fractions = Vec::with_capacity(width);
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for x in 0..width {
+        let (k, f) = foveal_coordinate(x, width, veil.width);
+        fractions.push(f as f32);
+        match runs.last_mut() {
+            Some(run) if run.0 == k => run.2 = x + 1,
+            _ => runs.push((k, x, x + 1)),
+        }
+    }
+    RowPositions { fractions, runs }
+}
+
+/// Eq. 11's veil `Lv` along picture row `y`, interpolated bilinearly between the four
+/// nearest foveal samples in f32, into three planes (R, G, B) of the picture's width:
+/// the foveal rows are interpolated once, then each run of columns between the same two
+/// samples in a loop that vectorises. `line` is scratch space.
 #[inline(always)]
-pub fn add_to_row(
-    row: &mut [f32],
+pub fn row_planes(
     y: usize,
     height: usize,
     veil: &FovealImage,
-    share: f64,
-    columns: &[(usize, f32)],
+    positions: &RowPositions,
     line: &mut Vec<[f32; 3]>,
+    out: &mut [Vec<f32>; 3],
 ) {
     let (vy, dy) = foveal_coordinate(y, height, veil.height);
-    let k = (1.0 - share) as f32;
-    // The veil row at this picture row, interpolated vertically once.
     line.clear();
     line.extend((0..veil.width).map(|vx| {
         let a = veil.data[vy * veil.width + vx];
         let b = veil.data[(vy + 1) * veil.width + vx];
         std::array::from_fn(|c| ((1.0 - dy) * a[c] as f64 + dy * b[c] as f64) as f32)
     }));
-    for (p, &(vx, dx)) in row.chunks_exact_mut(3).zip(columns) {
-        let (lo, hi) = (line[vx], line[vx + 1]);
-        for (c, v) in p.iter_mut().enumerate() {
-            *v = k * *v + ((1.0 - dx) * lo[c] + dx * hi[c]);
+    let width = positions.fractions.len();
+    for (c, plane) in out.iter_mut().enumerate() {
+        plane.resize(width, 0.0);
+        for &(k, start, end) in &positions.runs {
+            let (lo, hi) = (line[k][c], line[k + 1][c]);
+            for (v, &dx) in plane[start..end]
+                .iter_mut()
+                .zip(&positions.fractions[start..end])
+            {
+                *v = (1.0 - dx) * lo + dx * hi;
+            }
         }
     }
 }
@@ -303,6 +393,49 @@ mod tests {
         let near = at(21) - at(40);
         let far = at(22) - at(40);
         assert!((near / far - 4.0).abs() < 0.3, "{}", near / far);
+    }
+
+    #[test]
+    fn direct_sum_equals_eq_9_pair_by_pair() {
+        // 37 x 23 samples (not whole lanes, not whole ranges) of a wide view, colours
+        // varying over four decades, against Eq. 9 and 10 summed in f64.
+        let v = View {
+            horiz: 100.0,
+            vert: 70.0,
+            ..View::default()
+        };
+        let p = v.projection().unwrap();
+        let (w, h) = (37, 23);
+        let dirs = sample_directions(&p, w, h);
+        let data: Vec<[f32; 3]> = (0..w * h)
+            .map(|i| {
+                let l = 10f32.powf((i * 7919 % 1000) as f32 / 250.0);
+                [l, 0.5 * l, 0.1 * l + 1.0]
+            })
+            .collect();
+        let fov = FovealImage {
+            width: w,
+            height: h,
+            data,
+        };
+        let veil = compute(&fov, &dirs, RADIANCE_VEIL_SHARE);
+        let mut worst = 0f64;
+        for i in 0..w * h {
+            let mut sums = [0f64; 4];
+            for j in (0..w * h).filter(|&j| j != i) {
+                let cos: f64 = (0..3).map(|k| dirs[i][k] * dirs[j][k]).sum();
+                let wt = weight(cos);
+                for (s, &l) in sums.iter_mut().zip(&fov.data[j]) {
+                    *s += wt * l as f64;
+                }
+                sums[3] += wt;
+            }
+            for c in 0..3 {
+                let want = RADIANCE_VEIL_SHARE * sums[c] / sums[3];
+                worst = worst.max((veil.data[i][c] as f64 - want).abs() / want);
+            }
+        }
+        assert!(worst < 1e-4, "worst relative difference {worst:e}");
     }
 
     #[test]

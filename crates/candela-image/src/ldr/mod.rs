@@ -221,6 +221,18 @@ pub fn decode(bytes: &[u8]) -> Result<(Image, LdrInfo)> {
     })
 }
 
+/// Refuse a PNG or JPEG whose header claims `w` x `h` pixels that its data cannot hold
+/// (the bounds of the `png` and `jpeg` modules: deflate's largest expansion, one bit per
+/// coded block), before a decoder allocates the picture; other bytes pass. For readers
+/// of PNG and JPEG files that decode through the `image` crate themselves.
+pub fn check_data_size(bytes: &[u8], w: u32, h: u32) -> Result<()> {
+    match detect(bytes) {
+        Some(LdrFormat::Png) => png::check_data_size(bytes, w, h),
+        Some(LdrFormat::Jpeg) => jpeg::check_data_size(bytes, w, h),
+        None => Ok(()),
+    }
+}
+
 fn decode_inner(bytes: &[u8], format: LdrFormat) -> Result<(Image, LdrInfo)> {
     let (image_format, name) = match format {
         LdrFormat::Png => (ImageFormat::Png, "PNG"),
@@ -231,10 +243,7 @@ fn decode_inner(bytes: &[u8], format: LdrFormat) -> Result<(Image, LdrInfo)> {
         .into_dimensions()
         .map_err(|e| wrap(e, &format!("{name} header")))?;
     check_dimensions(w as u64, h as u64, Position::None)?;
-    match format {
-        LdrFormat::Png => png::check_data_size(bytes, w, h)?,
-        LdrFormat::Jpeg => jpeg::check_data_size(bytes, w, h)?,
-    }
+    check_data_size(bytes, w, h)?;
     let mut reader = image::io::Reader::with_format(Cursor::new(bytes), image_format);
     let mut limits = image::io::Limits::default();
     limits.max_image_width = Some(w);

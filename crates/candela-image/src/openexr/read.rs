@@ -100,15 +100,27 @@ fn check_chunk_sizes(bytes: &[u8], headers: &[Header], part: usize) -> Result<()
     let Some((start, multi_part)) = offset_tables_start(bytes) else {
         return Ok(());
     };
-    let before: usize = headers[..part].iter().map(|h| h.chunk_count).sum();
+    // Offsets come from the file: every sum below is checked.
+    let field = |at: usize, n: usize| at.checked_add(n).and_then(|end| bytes.get(at..end));
+    let before = headers[..part]
+        .iter()
+        .try_fold(0usize, |n, h| n.checked_add(h.chunk_count));
     let header = &headers[part];
     // Part number (multi-part files), then the scanline's y or the tile's four
     // coordinates, then the data size.
     let prefix = 4 * multi_part as usize + if header.blocks.has_tiles() { 16 } else { 4 };
-    let table = start.saturating_add(before.saturating_mul(8));
+    let Some(table) = before
+        .and_then(|n| n.checked_mul(8))
+        .and_then(|n| n.checked_add(start))
+    else {
+        return Ok(());
+    };
     for k in 0..header.chunk_count {
-        let at = table.saturating_add(k * 8);
-        let Some(entry) = bytes.get(at..at + 8) else {
+        let Some(entry) = k
+            .checked_mul(8)
+            .and_then(|d| table.checked_add(d))
+            .and_then(|at| field(at, 8))
+        else {
             break;
         };
         let offset = u64::from_le_bytes(entry.try_into().expect("8 bytes"));
@@ -118,7 +130,7 @@ fn check_chunk_sizes(bytes: &[u8], headers: &[Header], part: usize) -> Result<()
         else {
             continue;
         };
-        let Some(size) = bytes.get(size_at..size_at + 4) else {
+        let Some(size) = field(size_at, 4) else {
             // An offset past the end: the `exr` crate reports it.
             continue;
         };
@@ -136,6 +148,79 @@ fn check_chunk_sizes(bytes: &[u8], headers: &[Header], part: usize) -> Result<()
         }
     }
     Ok(())
+}
+
+/// Refuse a DWAA/DWAB chunk whose leading counters (eleven little-endian u64: version,
+/// then the sizes of its UNKNOWN, AC, DC and RLE sections, compressed and not, and the
+/// AC and DC coefficient counts; OpenEXR's `internal_dwa_compressor.h`) state more
+/// decompressed data than its block can have, before the `exr` crate allocates buffers
+/// of those sizes (an abort, not an error, when the allocation fails). A block of
+/// `w` x `h` pixels and `n` channels has at most its raw bytes of UNKNOWN and RLE samples
+/// (the RLE tokens at most twice that), and at most one AC and one DC coefficient per
+/// pixel and channel of its area padded to 8 x 8.
+fn check_dwa_counters(chunk: &Chunk, header: &Header) -> Result<()> {
+    use exr::block::chunk::CompressedBlock;
+    use exr::compression::Compression;
+    if !matches!(
+        header.compression,
+        Compression::DWAA(_) | Compression::DWAB(_)
+    ) {
+        return Ok(());
+    }
+    let data = match &chunk.compressed_block {
+        CompressedBlock::ScanLine(b) => &b.compressed_pixels_le,
+        CompressedBlock::Tile(b) => &b.compressed_pixels_le,
+        _ => return Ok(()),
+    };
+    let Some(size) = header
+        .get_block_data_indices(&chunk.compressed_block)
+        .and_then(|tile| header.get_absolute_block_pixel_coordinates(tile))
+        .ok()
+        .map(|bounds| bounds.size)
+    else {
+        // The `exr` crate reports blocks outside the data window.
+        return Ok(());
+    };
+    let raw = (size.0 as u64) * (size.1 as u64) * header.channels.bytes_per_pixel as u64;
+    // Stored raw, or too short for the counters: nothing is allocated from them.
+    if data.len() as u64 == raw || data.len() < 88 {
+        return Ok(());
+    }
+    let counter = |i: usize| u64::from_le_bytes(data[8 * i..8 * i + 8].try_into().expect("8"));
+    let padded = (size.0 as u64).next_multiple_of(8) * (size.1 as u64).next_multiple_of(8);
+    let coefficients = padded * header.channels.list.len() as u64;
+    let limits = [
+        (1, "UNKNOWN uncompressed size", raw),
+        (6, "RLE uncompressed size", 2 * raw + 64),
+        (7, "RLE raw size", raw),
+        (8, "AC coefficient count", coefficients),
+        (9, "DC coefficient count", coefficients),
+    ];
+    for (i, what, most) in limits {
+        let value = counter(i);
+        if value > most {
+            return Err(ImageError::malformed(
+                format!(
+                    "invalid OpenEXR pixel data: the DWA block of {} x {} pixels at row {} gives {value} as its {what}, more than such a block can have ({most})",
+                    size.0,
+                    size.1,
+                    chunk_row(chunk)
+                ),
+                Position::None,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The first row (scanline blocks) or tile row (tiles) of a chunk, for messages.
+fn chunk_row(chunk: &Chunk) -> i64 {
+    use exr::block::chunk::CompressedBlock;
+    match &chunk.compressed_block {
+        CompressedBlock::ScanLine(b) => b.y_coordinate as i64,
+        CompressedBlock::Tile(b) => b.coordinates.tile_index.1 as i64,
+        _ => 0,
+    }
 }
 
 /// Which channels of a part to read: (indices in the channel list, [`NO_CHANNEL`] for
@@ -446,6 +531,7 @@ fn decode_inner(bytes: &[u8]) -> Result<(Image, ExrInfo)> {
             .into_par_iter()
             .map(|c| {
                 guarded("a pixel block", || {
+                    check_dwa_counters(&c, &header)?;
                     let block = match &variants {
                         None => UncompressedBlock::decompress_chunk(c, &meta, false),
                         Some(v) => sampled::decompress(c, &meta, v),

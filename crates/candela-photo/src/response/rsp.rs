@@ -57,11 +57,25 @@ impl Response {
                     coeffs.len()
                 )));
             }
+            // |f(M)| ≤ Σ |cₙ| over [0, 1]: within f32's range the merge tables stay finite.
+            let bound: f64 = coeffs.iter().map(|c| c.abs()).sum();
+            if bound > f32::MAX as f64 {
+                return Err(err(format!(
+                    "coefficients whose magnitudes sum to {bound:e} put the response beyond the range of the merge tables ({:e})",
+                    f32::MAX
+                )));
+            }
             let c = Curve::Polynomial(coeffs);
-            if c.eval(1.0) <= c.eval(0.0) {
+            let (bottom, top) = (c.eval(0.0), c.eval(1.0));
+            if top <= bottom {
                 return Err(err(
                     "the response does not rise from code 0 to the top".into()
                 ));
+            }
+            if top <= 0.0 {
+                return Err(err(format!(
+                    "the response at the top code is {top}, not positive"
+                )));
             }
             curves.push(c);
         }
@@ -129,5 +143,32 @@ mod tests {
         assert!(Response::from_rsp("1 1 -1\n", p).is_err());
         assert!(Response::from_rsp("x\n", p).is_err());
         assert!(Response::from_rsp("", p).is_err());
+    }
+
+    /// Responses the `parse_rsp` fuzz target found accepted though the merge cannot use
+    /// them: `f(1)` overflowing to infinity (the fuzzer's input was
+    /// `3\u{a0} 1e308\u{a0}3\u{a0}3\u{a0} 1e308`, minimised here), a finite `f(1)` that
+    /// is infinite in the f32 merge tables, and a curve rising to a negative top.
+    #[test]
+    fn responses_beyond_the_merge_tables_are_refused() {
+        let p = Path::new("fuzz.rsp");
+        for (text, words) in [
+            ("1 1e308 1e308\n", "magnitudes sum to inf"),
+            (
+                "3\u{a0} 1e308\u{a0}3\u{a0}3\u{a0} 1e308\n",
+                "magnitudes sum to",
+            ),
+            ("1 0 1e39\n", "beyond the range of the merge tables"),
+            ("1 -5 1\n", "at the top code is -4, not positive"),
+        ] {
+            let e = Response::from_rsp(text, p).unwrap_err().to_string();
+            assert!(
+                e.starts_with("fuzz.rsp:1: ") && e.contains(words),
+                "{text:?}: {e}"
+            );
+        }
+        // Large but usable coefficients still read.
+        let r = Response::from_rsp("2 0 1e30 1e30\n", p).unwrap();
+        assert!(r.lut(256).iter().flatten().all(|v| v.is_finite()));
     }
 }
