@@ -102,6 +102,7 @@ pub fn run(out: &Path, s: &OfficeSettings) -> Result<()> {
         spp: s.spp,
         noise: None,
         seed: 0,
+        first_sample: 0,
         settings: Settings::default(),
         time_limit: Some(s.time_limit),
         denoise: true,

@@ -101,12 +101,16 @@ pub struct SceneArgs {
     /// Ground reflectance for the sky's ground glow.
     #[arg(long, default_value_t = 0.2)]
     pub ground_reflectance: f64,
-    /// Rendering space every spectrum is prefiltered into (seed App. C): sharp, srgb
-    /// or xyz.
-    #[arg(long, default_value = "sharp")]
+    /// Rendering space every spectrum is prefiltered into (seed App. C): auto, sharp,
+    /// srgb or xyz. `auto` predicts, from the scene's own reflectance and emitter
+    /// spectra, how far each space's per-channel products fall from the spectral
+    /// colours of single and paired reflections, takes the closest (Sharp on ties) and
+    /// says why.
+    #[arg(long, default_value = "auto")]
     pub space: String,
-    /// Dominant illuminant to prefilter for (A, D65, F2, 3000K, ...); default: D65
-    /// with a sky, else the emitters' flux-weighted mix.
+    /// Dominant illuminant to prefilter for (A, D65, F2, 3000K, ..., or a file of
+    /// `wavelength,value` lines); default: D65 with a sky, else the emitters'
+    /// flux-weighted mix.
     #[arg(long)]
     pub illuminant: Option<String>,
     /// Subdivisions per quarter circle for the curved entities reduced to faces: tori
@@ -488,6 +492,7 @@ fn options_of(a: &RenderArgs) -> Result<RenderOptions> {
         spp: a.spp,
         noise: a.noise,
         seed: a.scene.seed,
+        first_sample: 0,
         settings: Settings {
             max_bounces: a.scene.bounces,
             ..Settings::default()
@@ -605,6 +610,9 @@ pub fn print_scene(scene: &Scene) {
         c.space_name(),
         c.illuminant
     );
+    if let Some(why) = &c.space_reason {
+        eprintln!("colour: {why}");
+    }
 }
 
 fn provenance(cmd: &str, a: &SceneArgs, o: &RenderOptions) -> String {

@@ -435,3 +435,123 @@ fn interrupted_spectral_render_writes_every_band() {
     let info = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success() && info.contains("\"width\":4"), "{info}");
 }
+
+/// The grey cube with a red wall and a tungsten lamp.
+fn coloured_cube() -> String {
+    cube(1000.0)
+        .replace(
+            "m wall =\n\tc\n\trd 0.5\n",
+            "m wall =\n\tc\n\t\tcxy 0.55 0.32\n\trd 0.3\n",
+        )
+        .replace("m lamp =\n\tc\n", "m lamp =\n\tc\n\t\tcct 2856\n")
+}
+
+fn render_small(
+    scene: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let mut a = vec![
+        "render",
+        p(scene),
+        "-o",
+        p(out),
+        "-vp",
+        "0.5",
+        "0.05",
+        "0.5",
+        "-vd",
+        "0",
+        "1",
+        "0",
+        "-x",
+        "8",
+        "-y",
+        "8",
+    ];
+    a.extend_from_slice(extra);
+    if !extra.contains(&"--spp") {
+        a.extend_from_slice(&["--spp", "2"]);
+    }
+    candela(&a)
+}
+
+#[test]
+fn the_working_space_is_chosen_per_scene_and_says_why() {
+    let d = scratch("auto_space");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, coloured_cube()).unwrap();
+    let out = d.join("a.hdr");
+    let r = render_small(&scene, &out, &[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("chosen: smallest predicted error"), "{err}");
+    assert!(
+        err.contains("sharp ") && err.contains("srgb ") && err.contains("xyz "),
+        "{err}"
+    );
+    let r = render_small(&scene, &out, &["--space", "srgb"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("prefiltered into srgb") && !err.contains("chosen"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_dominant_illuminant_may_be_a_spectrum_file() {
+    let d = scratch("illuminant_file");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, coloured_cube()).unwrap();
+    let spd = d.join("lamp.csv");
+    let text: String = (38..=78)
+        .map(|k| format!("{},{}\n", k * 10, k as f64 / 78.0))
+        .collect();
+    std::fs::write(&spd, text).unwrap();
+    let out = d.join("a.hdr");
+    let r = render_small(&scene, &out, &["--illuminant", p(&spd)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("lamp.csv (spectrum file)"), "{err}");
+    std::fs::write(&spd, "400,1\n500,x\n").unwrap();
+    let _ = std::fs::remove_file(&out);
+    let r = render_small(&scene, &out, &["--illuminant", p(&spd)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && err.contains("line 2"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn spectral_bands_trace_the_paths_of_the_rgb_render() {
+    // Seed App. C compares renders that follow exactly the same paths. In a neutral
+    // scene prefiltering is exact, so the spectral and RGB renders of one seed must
+    // agree to rounding, far closer than two seeds' noise apart.
+    let d = scratch("same_paths");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let read = |name: &str, extra: &[&str]| {
+        let out = d.join(name);
+        // 16 samples: rounds of 2, 2, 4 and 8, each over every band.
+        let mut a = vec!["--spp", "16", "--primaries", "xyz", "--space", "xyz", "-q"];
+        a.extend_from_slice(extra);
+        let r = render_small(&scene, &out, &a);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let (img, _) = candela_image::pfm::decode(&std::fs::read(&out).unwrap()).unwrap();
+        img.data().to_vec()
+    };
+    let rgb = read("rgb.pfm", &["--seed", "5"]);
+    let spectral = read("spectral.pfm", &["--seed", "5", "--spectral"]);
+    let other_seed = read("other.pfm", &["--seed", "6"]);
+    let diff = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| ((x - y).abs() / x.abs().max(y.abs()).max(1e-6)) as f64)
+            .fold(0.0, f64::max)
+    };
+    let same = diff(&rgb, &spectral);
+    let noise = diff(&rgb, &other_seed);
+    assert!(
+        same < 0.01 && noise > 10.0 * same,
+        "same seed {same}, other seed {noise}"
+    );
+}

@@ -27,6 +27,7 @@ pub mod rgb_space;
 pub mod spectrum;
 pub mod spectrum_csv;
 pub mod transfer;
+pub mod working_space;
 
 pub use adaptation::Cat;
 pub use delta_e::DeltaE;

@@ -1,11 +1,21 @@
 //! Spectral prefiltering for RGB rendering (seed App. C, §2).
 //!
 //! For a scene whose light is dominated by one source spectrum, each material's
-//! reflectance spectrum is integrated once under that source (Eq. 1), taken into the
-//! rendering space, and divided by the source's white there (the right half of Eq. 2).
+//! reflectance spectrum is integrated once under that source (Eq. 1) and white-balanced
+//! into the rendering space, as §2.2 prescribes for each of its three spaces:
+//!
+//! - XYZ: each of X, Y, Z divided by the source white's;
+//! - Sharp RGB: each of R, G, B divided by the source white's (the right half of Eq. 2);
+//! - any other RGB space (sRGB): "applying both Eq. (1) and Eq. (2) prior to rendering",
+//!   a von Kries adaptation in Sharp RGB from the source white to the space's own white,
+//!   then into the space. Dividing by the white in sRGB itself instead (a von Kries in
+//!   the broad sRGB primaries) makes interreflections between saturated surfaces several
+//!   ΔE*94 worse (docs/spectral.md).
+//!
 //! The dominant source then renders as neutral (1, 1, 1), and the renderer's per-channel
-//! products give the exact colour of the direct component. The left half of Eq. 2 maps
-//! results to a display with its own white.
+//! products give the exact colour of the direct component. Every colour (materials and
+//! sources) goes through the same linear balance, so [`Prefilter::scene_xyz`] undoes it
+//! exactly. The left half of Eq. 2 maps results to a display with its own white.
 
 use crate::adaptation::Cat;
 use crate::error::{ColorError, Result};
@@ -27,6 +37,27 @@ pub struct Prefilter {
     white_xyz: Xyz,
     /// Its coordinates in the rendering space (R_w, G_w, B_w of Eq. 2).
     white_rgb: [f64; 3],
+    /// Scene XYZ (dominant white at Y = 1) to balanced rendering values.
+    balance: Mat3,
+    /// Its inverse.
+    unbalance: Mat3,
+}
+
+/// How §2.2 of seed App. C balances colours for `space` (module docs), as a matrix from
+/// XYZ under the dominant illuminant (white `white_xyz`, Y = 1) to rendering values.
+fn balance_matrix(space: &RgbSpace, white_xyz: Xyz, white_rgb: [f64; 3]) -> Result<Mat3> {
+    let per_channel = Mat3::diag(white_rgb.map(|c| 1.0 / c)).mul(&space.from_xyz_matrix());
+    match space.name() {
+        "xyz" | "sharp" => Ok(per_channel),
+        _ => {
+            let adapt = Cat::Sharp.adaptation_matrix(white_xyz, space.white_xyz())?;
+            // The space's white at Y = 1 is (1, 1, 1) up to its matrix's rounding; divide
+            // that out so the dominant white is exactly neutral.
+            let m = space.from_xyz_matrix().mul(&adapt);
+            let w = m.apply(white_xyz);
+            Ok(Mat3::diag(w.map(|c| 1.0 / c)).mul(&m))
+        }
+    }
 }
 
 impl Prefilter {
@@ -42,6 +73,8 @@ impl Prefilter {
                 space.name()
             )));
         }
+        let balance = balance_matrix(&space, white_xyz, white_rgb)?;
+        let unbalance = balance.inverse()?;
         Ok(Prefilter {
             space,
             observer,
@@ -49,6 +82,8 @@ impl Prefilter {
             illuminant_y,
             white_xyz,
             white_rgb,
+            balance,
+            unbalance,
         })
     }
 
@@ -67,6 +102,17 @@ impl Prefilter {
         self.white_rgb
     }
 
+    /// The balance (module docs): scene XYZ, dominant white at Y = 1, to rendering
+    /// values in which that white is (1, 1, 1).
+    pub fn balance_matrix(&self) -> Mat3 {
+        self.balance
+    }
+
+    /// The inverse of [`Prefilter::balance_matrix`]: rendered values to scene XYZ.
+    pub fn unbalance_matrix(&self) -> Mat3 {
+        self.unbalance
+    }
+
     /// Eq. 1: XYZ of a reflectance under the dominant illuminant, white Y = 1.
     pub fn reflectance_xyz(&self, reflectance: &Spectrum) -> Result<Xyz> {
         self.observer
@@ -74,9 +120,10 @@ impl Prefilter {
             .xyz_reflective(reflectance, &self.illuminant)
     }
 
-    /// The prefiltered, white-balanced RGB reflectance: diag(1/RGB_w) M_S XYZ_m.
+    /// The prefiltered, white-balanced reflectance in the rendering space (for Sharp
+    /// RGB diag(1/RGB_w) M_S XYZ_m, Eq. 2's right half).
     pub fn reflectance_rgb(&self, reflectance: &Spectrum) -> Result<[f64; 3]> {
-        Ok(self.balance(self.space.from_xyz(self.reflectance_xyz(reflectance)?)))
+        Ok(self.balance.apply(self.reflectance_xyz(reflectance)?))
     }
 
     /// A light source's colour for rendering: its rendering-space RGB divided by the
@@ -84,37 +131,30 @@ impl Prefilter {
     pub fn source_rgb(&self, source: &Spectrum) -> Result<[f64; 3]> {
         let xyz = self.observer.cmfs().xyz_of(source)?;
         let scaled = xyz.map(|c| c / self.illuminant_y);
-        Ok(self.balance(self.space.from_xyz(scaled)))
+        Ok(self.balance.apply(scaled))
     }
 
-    fn balance(&self, rgb: [f64; 3]) -> [f64; 3] {
-        [
-            rgb[0] / self.white_rgb[0],
-            rgb[1] / self.white_rgb[1],
-            rgb[2] / self.white_rgb[2],
-        ]
+    /// A light source's colour for rendering per unit luminance: its XYZ scaled to
+    /// Y = 1, balanced.
+    pub fn unit_source_rgb(&self, source: &Spectrum) -> Result<[f64; 3]> {
+        let xyz = self.observer.cmfs().xyz_of(source)?;
+        if xyz[1] <= 0.0 {
+            return Ok([0.0; 3]);
+        }
+        Ok(self.balance.apply(xyz.map(|c| c / xyz[1])))
     }
 
     /// Undo the balancing: the scene-referred XYZ (under the dominant illuminant, its
     /// white at Y = 1) of a rendered, balanced RGB value.
     pub fn scene_xyz(&self, rendered: [f64; 3]) -> Xyz {
-        let unbalanced = [
-            rendered[0] * self.white_rgb[0],
-            rendered[1] * self.white_rgb[1],
-            rendered[2] * self.white_rgb[2],
-        ];
-        self.space.to_xyz(unbalanced)
+        self.unbalance.apply(rendered)
     }
 
     /// The left half of Eq. 2: the matrix taking rendered, balanced RGB to linear
     /// `display` RGB, adapting the scene white to the display white with `cat`.
     pub fn display_matrix(&self, display: &RgbSpace, cat: Cat) -> Result<Mat3> {
         let adapt = cat.adaptation_matrix(self.white_xyz, display.white_xyz())?;
-        Ok(display
-            .from_xyz_matrix()
-            .mul(&adapt)
-            .mul(&self.space.to_xyz_matrix())
-            .mul(&Mat3::diag(self.white_rgb)))
+        Ok(display.from_xyz_matrix().mul(&adapt).mul(&self.unbalance))
     }
 }
 
@@ -141,6 +181,65 @@ mod tests {
                 assert!((got[k] - want[k]).abs() < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn srgb_balances_in_sharp_rgb_to_its_own_white() {
+        // §2.2: for sRGB, Eq. 1 and Eq. 2 applied before rendering: a von Kries
+        // adaptation in Sharp RGB from the source white to D65, then sRGB.
+        let a = illuminant::by_name("A").unwrap();
+        let p = Prefilter::new(RgbSpace::srgb(), &a, Observer::Cie1931TwoDegree).unwrap();
+        let white = p.source_rgb(&a).unwrap();
+        for c in white {
+            assert!((c - 1.0).abs() < 1e-12, "{white:?}");
+        }
+        let adapt = Cat::Sharp
+            .adaptation_matrix(p.white_xyz(), RgbSpace::srgb().white_xyz())
+            .unwrap();
+        let blue = crate::colorchecker::patches()[12].1.clone();
+        let xyz = p.reflectance_xyz(&blue).unwrap();
+        let want = RgbSpace::srgb().from_xyz(adapt.apply(xyz));
+        let got = p.reflectance_rgb(&blue).unwrap();
+        for k in 0..3 {
+            assert!((got[k] - want[k]).abs() < 1e-6, "{got:?} vs {want:?}");
+        }
+    }
+
+    /// Mean CIE94 error of two-bounce paths between every pair of ColorChecker patches
+    /// under `light`, rendered as per-channel products of prefiltered reflectances.
+    fn two_bounce_error(p: &Prefilter, light: &Spectrum) -> f64 {
+        let cmfs = Observer::Cie1931TwoDegree.cmfs();
+        let patches = crate::colorchecker::patches();
+        let white = p.white_xyz();
+        let mut sum = 0.0;
+        let mut n = 0;
+        for (i, (_, a)) in patches.iter().enumerate() {
+            for (_, b) in &patches[i..] {
+                let both = a.mul(b, crate::Extrapolation::Zero);
+                let want = cmfs.xyz_reflective(&both, light).unwrap();
+                let (ra, rb) = (p.reflectance_rgb(a).unwrap(), p.reflectance_rgb(b).unwrap());
+                let got = p.scene_xyz([ra[0] * rb[0], ra[1] * rb[1], ra[2] * rb[2]]);
+                let lab = |x| crate::chromaticity::xyz_to_lab(x, white);
+                sum += crate::DeltaE::Cie94.between(lab(got), lab(want));
+                n += 1;
+            }
+        }
+        sum / n as f64
+    }
+
+    #[test]
+    fn sharp_balanced_srgb_keeps_interreflections_closer() {
+        // The reason sRGB is balanced in Sharp RGB: dividing by the white in the broad
+        // sRGB primaries makes products of saturated reflectances worse.
+        let a = illuminant::by_name("A").unwrap();
+        let p = Prefilter::new(RgbSpace::srgb(), &a, Observer::Cie1931TwoDegree).unwrap();
+        let seed_way = two_bounce_error(&p, &a);
+        let mut srgb_division = p.clone();
+        srgb_division.balance =
+            Mat3::diag(p.white_rgb().map(|c| 1.0 / c)).mul(&RgbSpace::srgb().from_xyz_matrix());
+        srgb_division.unbalance = srgb_division.balance.inverse().unwrap();
+        let naive_way = two_bounce_error(&srgb_division, &a);
+        assert!(seed_way < 0.8 * naive_way, "{seed_way} vs {naive_way}");
     }
 
     #[test]

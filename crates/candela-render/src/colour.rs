@@ -18,6 +18,8 @@ pub struct ColourSetup {
     /// Spectral band mode: the three channels are spectral values at these
     /// wavelengths (nm; 0 for an unused channel) instead of RGB.
     bands: Option<[f64; 3]>,
+    /// Why the space was chosen, when it was chosen automatically.
+    pub space_reason: Option<String>,
 }
 
 /// Spectral sampling of the band mode: 380 to 780 nm every 5 nm (twice the MGF grid,
@@ -80,86 +82,129 @@ fn band_luminance(s: &Spectrum) -> f64 {
         .sum()
 }
 
+/// Luminous value of a spectrum relative to the flat spectrum on its grid (Y under
+/// equal energy of a reflectance).
+pub fn y_equal_energy(s: &Spectrum) -> f64 {
+    let cmfs = Observer::Cie1931TwoDegree.cmfs();
+    let flat = Spectrum::new(s.wavelengths().to_vec(), vec![1.0; s.len()]).expect("same grid");
+    match (cmfs.xyz_of(s), cmfs.xyz_of(&flat)) {
+        (Ok(a), Ok(b)) if b[1] > 0.0 => a[1] / b[1],
+        _ => 0.0,
+    }
+}
+
+/// The dominant illuminant and its label (see [`ColourSetup::new`]): `name` is an
+/// illuminant name or a two-column spectrum file.
+fn dominant_illuminant(
+    name: Option<&str>,
+    daylight: bool,
+    parts: &[(f64, Spectrum)],
+) -> Result<(Spectrum, String)> {
+    let cmfs = Observer::Cie1931TwoDegree.cmfs();
+    Ok(match name {
+        Some(n) if std::path::Path::new(n).is_file() => {
+            let bad = |e: String| RenderError::Options(format!("--illuminant {n}: {e}"));
+            let text = std::fs::read_to_string(n).map_err(|e| bad(e.to_string()))?;
+            let s = candela_color::spectrum_csv::parse_spectrum_text(&text)
+                .map_err(|e| bad(e.to_string()))?;
+            (s, format!("{n} (spectrum file)"))
+        }
+        Some(n) => (
+            illuminant::by_name(n).map_err(RenderError::Colour)?,
+            n.to_string(),
+        ),
+        None if daylight => (
+            illuminant::by_name("D65").map_err(RenderError::Colour)?,
+            "D65 (daylight)".into(),
+        ),
+        None if !parts.is_empty() => {
+            let grid = mgf_grid();
+            let mut acc = vec![0.0; grid.len()];
+            for (w, s) in parts {
+                let y = cmfs.xyz_of(s).map_err(RenderError::Colour)?[1];
+                if y <= 0.0 || !(w.is_finite() && *w > 0.0) {
+                    continue;
+                }
+                let v = s.sample(&grid, candela_color::Extrapolation::Zero);
+                for (a, b) in acc.iter_mut().zip(v) {
+                    *a += w * b / y;
+                }
+            }
+            if acc.iter().all(|&a| a <= 0.0) {
+                (
+                    illuminant::by_name("E").map_err(RenderError::Colour)?,
+                    "E".into(),
+                )
+            } else {
+                let s = Spectrum::new(grid.wavelengths(), acc).map_err(RenderError::Colour)?;
+                let xyz = cmfs.xyz_of(&s).map_err(RenderError::Colour)?;
+                let sum = xyz[0] + xyz[1] + xyz[2];
+                let label = format!(
+                    "emitters' mix (x {:.4}, y {:.4})",
+                    xyz[0] / sum,
+                    xyz[1] / sum
+                );
+                (s, label)
+            }
+        }
+        None => (
+            illuminant::by_name("E").map_err(RenderError::Colour)?,
+            "E".into(),
+        ),
+    })
+}
+
 impl ColourSetup {
-    /// Chooses the rendering space (`srgb`, `sharp`, `xyz`) and the dominant
-    /// illuminant: `name` when given, D65 when the scene is daylit, else the mix of
-    /// the emitter spectra weighted by their luminous flux (`parts`), else E.
+    /// Chooses the rendering space (`srgb`, `sharp`, `xyz`, or `auto`: the one
+    /// [`candela_color::working_space::rank_spaces`] predicts closest for the scene's
+    /// `reflectances` under its emitters) and the dominant illuminant: `name` when
+    /// given, D65 when the scene is daylit, else the mix of the emitter spectra weighted
+    /// by their luminous flux (`parts`), else E.
     pub fn new(
         space: &str,
         name: Option<&str>,
         daylight: bool,
         parts: &[(f64, Spectrum)],
+        reflectances: &[Spectrum],
     ) -> Result<ColourSetup> {
+        let (spectrum, label) = dominant_illuminant(name, daylight, parts)?;
+        let mut space_reason = None;
         let space = match space.to_ascii_lowercase().as_str() {
+            "auto" => {
+                // A sky's light is not among the emitters: add it with at least their
+                // flux.
+                let mut sources = parts.to_vec();
+                if daylight {
+                    let flux: f64 = parts.iter().map(|(w, _)| w.max(0.0)).sum();
+                    sources.push((flux.max(1.0), spectrum.clone()));
+                }
+                let ranking =
+                    candela_color::working_space::rank_spaces(&spectrum, &sources, reflectances)
+                        .map_err(RenderError::Colour)?;
+                space_reason = Some(ranking.reason());
+                RgbSpace::by_name(ranking.chosen).map_err(RenderError::Colour)?
+            }
             "srgb" => RgbSpace::srgb(),
             "sharp" => RgbSpace::sharp(),
             "xyz" => RgbSpace::xyz(),
             other => {
                 return Err(RenderError::Options(format!(
-                    "rendering space {other:?}: expected srgb, sharp or xyz"
+                    "rendering space {other:?}: expected auto, srgb, sharp or xyz"
                 )))
             }
-        };
-        let cmfs = Observer::Cie1931TwoDegree.cmfs();
-        let (spectrum, label) = match name {
-            Some(n) => (
-                illuminant::by_name(n).map_err(RenderError::Colour)?,
-                n.to_string(),
-            ),
-            None if daylight => (
-                illuminant::by_name("D65").map_err(RenderError::Colour)?,
-                "D65 (daylight)".into(),
-            ),
-            None if !parts.is_empty() => {
-                let grid = mgf_grid();
-                let mut acc = vec![0.0; grid.len()];
-                for (w, s) in parts {
-                    let y = cmfs.xyz_of(s).map_err(RenderError::Colour)?[1];
-                    if y <= 0.0 || !(w.is_finite() && *w > 0.0) {
-                        continue;
-                    }
-                    let v = s.sample(&grid, candela_color::Extrapolation::Zero);
-                    for (a, b) in acc.iter_mut().zip(v) {
-                        *a += w * b / y;
-                    }
-                }
-                if acc.iter().all(|&a| a <= 0.0) {
-                    (
-                        illuminant::by_name("E").map_err(RenderError::Colour)?,
-                        "E".into(),
-                    )
-                } else {
-                    let s = Spectrum::new(grid.wavelengths(), acc).map_err(RenderError::Colour)?;
-                    let xyz = cmfs.xyz_of(&s).map_err(RenderError::Colour)?;
-                    let sum = xyz[0] + xyz[1] + xyz[2];
-                    let label = format!(
-                        "emitters' mix (x {:.4}, y {:.4})",
-                        xyz[0] / sum,
-                        xyz[1] / sum
-                    );
-                    (s, label)
-                }
-            }
-            None => (
-                illuminant::by_name("E").map_err(RenderError::Colour)?,
-                "E".into(),
-            ),
         };
         let prefilter = Prefilter::new(space.clone(), &spectrum, Observer::Cie1931TwoDegree)
             .map_err(RenderError::Colour)?;
         let m: Mat3 = RgbSpace::srgb()
             .from_xyz_matrix()
-            .mul(&space.to_xyz_matrix())
-            .mul(&Mat3::diag(prefilter.white_rgb()));
+            .mul(&prefilter.unbalance_matrix());
         let mut to_output = [[0f32; 3]; 3];
         for (r, row) in to_output.iter_mut().enumerate() {
             for (c, v) in row.iter_mut().enumerate() {
                 *v = m.0[r][c] as f32;
             }
         }
-        let to_xyz = space
-            .to_xyz_matrix()
-            .mul(&Mat3::diag(prefilter.white_rgb()));
+        let to_xyz = prefilter.unbalance_matrix();
         let y_row = to_xyz.0[1].map(|v| v as f32);
         Ok(ColourSetup {
             prefilter,
@@ -167,6 +212,7 @@ impl ColourSetup {
             to_output,
             y_row,
             bands: None,
+            space_reason,
         })
     }
 
@@ -201,17 +247,6 @@ impl ColourSetup {
         self.prefilter.space().name()
     }
 
-    /// Luminous value of a spectrum relative to the flat spectrum on its grid
-    /// (Y under equal energy of a reflectance).
-    pub fn y_equal_energy(&self, s: &Spectrum) -> f64 {
-        let cmfs = Observer::Cie1931TwoDegree.cmfs();
-        let flat = Spectrum::new(s.wavelengths().to_vec(), vec![1.0; s.len()]).expect("same grid");
-        match (cmfs.xyz_of(s), cmfs.xyz_of(&flat)) {
-            (Ok(a), Ok(b)) if b[1] > 0.0 => a[1] / b[1],
-            _ => 0.0,
-        }
-    }
-
     /// Prefiltered, balanced reflectance (its spectral values in band mode).
     pub fn reflectance_rgb(&self, s: &Spectrum) -> [f64; 3] {
         if let Some(b) = self.bands {
@@ -238,16 +273,7 @@ impl ColourSetup {
                 }
             });
         }
-        let cmfs = Observer::Cie1931TwoDegree.cmfs();
-        let Ok(xyz) = cmfs.xyz_of(s) else {
-            return [1.0; 3];
-        };
-        if xyz[1] <= 0.0 {
-            return [0.0; 3];
-        }
-        let rgb = self.prefilter.space().from_xyz(xyz.map(|c| c / xyz[1]));
-        let w = self.prefilter.white_rgb();
-        [rgb[0] / w[0], rgb[1] / w[1], rgb[2] / w[2]]
+        self.prefilter.unit_source_rgb(s).unwrap_or([1.0; 3])
     }
 
     /// Rendered, balanced value → linear sRGB (D65) of the output picture.

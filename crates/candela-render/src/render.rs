@@ -29,6 +29,10 @@ pub struct RenderOptions {
     /// `None` renders `spp` everywhere.
     pub noise: Option<f32>,
     pub seed: u32,
+    /// Index in each pixel's sample sequence of the first sample taken: a render that
+    /// continues another takes the samples after it (a spectral render's rounds do, so
+    /// that every band traces the paths an RGB render of the same seed traces).
+    pub first_sample: u32,
     pub settings: Settings,
     /// Filter the noise with the edge-avoiding à-trous wavelet filter
     /// ([`crate::denoise`]); the unfiltered picture is kept in [`Rendered::raw`].
@@ -268,7 +272,7 @@ pub fn render(
                     }
                     let seed = pixel_seed(x as u32, y as u32, opts.seed);
                     for _ in 0..batch {
-                        let mut smp = Sampler::new(seed, cnt[x]);
+                        let mut smp = Sampler::new(seed, opts.first_sample.wrapping_add(cnt[x]));
                         let (jx, jy) = smp.next2();
                         let px = (x as f64 + jx as f64) / w as f64;
                         let py = 1.0 - (y as f64 + jy as f64) / h as f64;

@@ -8,6 +8,10 @@
 //! every band, so that a render stopped early still holds every wavelength: each band's
 //! value is the mean of the samples it got, per pixel, and the picture is complete, only
 //! noisier. A stop before the first round has reached every band leaves no picture.
+//! Every band takes the samples of each pixel's sequence that an RGB render of the same
+//! seed takes, so where the paths do not depend on colour (the component choice and
+//! Russian roulette use the scalar MGF weights) they are the same paths, and the
+//! difference from an RGB render is the colour error alone, not noise.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -97,9 +101,11 @@ pub fn render_spectral(
             let scene = load_band(k, *band)?;
             let mut o = opts.clone();
             o.spp = spp;
-            o.seed = opts
-                .seed
-                .wrapping_add(0x9e37_79b9u32.wrapping_mul(r as u32));
+            // The same seed and the next samples of each pixel's sequence: after every
+            // round each band has taken samples 0..k, the ones an RGB render of this
+            // seed takes, so band and RGB renders trace the same paths (seed App. C:
+            // "taking care to retrace exactly the same ray paths").
+            o.first_sample = opts.first_sample + rounds[..r].iter().sum::<u32>();
             o.time_limit = opts
                 .time_limit
                 .map(|t| t * spp as f64 / opts.spp.max(1) as f64 / nb as f64);

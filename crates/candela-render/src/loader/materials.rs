@@ -10,9 +10,9 @@ use candela_color::{MgfColor, Spectrum};
 
 /// Reflectance spectrum of an MGF colour with luminous reflectance `value` (its Y
 /// under equal energy, as mgf2rad's `cvtcolor` takes it).
-fn scaled_spectrum(c: &MgfColor, value: f64, setup: &ColourSetup) -> Spectrum {
+fn scaled_spectrum(c: &MgfColor, value: f64) -> Spectrum {
     let s = c.spectrum();
-    let y = setup.y_equal_energy(&s);
+    let y = crate::colour::y_equal_energy(&s);
     let k = if y > 0.0 { value / y } else { 0.0 };
     Spectrum::new(
         s.wavelengths().to_vec(),
@@ -25,8 +25,21 @@ fn reflectance(c: &MgfColor, value: f64, setup: &ColourSetup) -> V3 {
     if value <= 0.0 {
         return V3::ZERO;
     }
-    let rgb = setup.reflectance_rgb(&scaled_spectrum(c, value, setup));
+    let rgb = setup.reflectance_rgb(&scaled_spectrum(c, value));
     V3::from_f64(rgb.map(|x| x.max(0.0)))
+}
+
+/// The reflectance spectra of a material's diffuse and specular reflection (those
+/// present), for choosing the rendering space; emitters are left out.
+pub(super) fn reflectance_spectra(m: &candela_scene::mgf::Material) -> Vec<Spectrum> {
+    if m.ed > 0.0 {
+        return Vec::new();
+    }
+    [(&m.rd_c, m.rd), (&m.rs_c, m.rs)]
+        .into_iter()
+        .filter(|(_, v)| *v > 0.0)
+        .map(|(c, v)| scaled_spectrum(c, v))
+        .collect()
 }
 
 pub(super) fn convert_material(

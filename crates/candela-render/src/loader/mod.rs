@@ -83,7 +83,8 @@ fn new_parser(opts: &LoadOptions) -> Parser<Collector> {
 /// How colours are handled: rendering space, dominant illuminant, environment.
 #[derive(Debug, Clone)]
 pub struct ColourChoice {
-    /// `srgb`, `sharp` or `xyz`.
+    /// `auto` (chosen per scene, [`crate::colour::ColourSetup::new`]), `srgb`, `sharp`
+    /// or `xyz`.
     pub space: String,
     /// Dominant illuminant name (candela-color `illuminant::by_name`), or `None` to
     /// derive it from the emitters (daylight D65 when a sky is given).
@@ -98,7 +99,7 @@ pub struct ColourChoice {
 impl Default for ColourChoice {
     fn default() -> Self {
         ColourChoice {
-            space: "sharp".into(),
+            space: "auto".into(),
             illuminant: None,
             daylight: false,
             bands: None,
@@ -131,11 +132,26 @@ fn build(mut c: Collector, choice: &ColourChoice) -> Result<Scene> {
     for l in &c.luminaires {
         parts.push((l.dist.total_lumens() * l.multiplier, l.colour.spectrum()));
     }
+    let space = if choice.bands.is_some() {
+        // Band mode renders spectral values; the space does not matter.
+        "sharp"
+    } else {
+        &choice.space
+    };
+    let reflectances: Vec<Spectrum> = if space.eq_ignore_ascii_case("auto") {
+        c.materials
+            .iter()
+            .flat_map(|(_, m)| materials::reflectance_spectra(m))
+            .collect()
+    } else {
+        Vec::new()
+    };
     let setup = ColourSetup::new(
-        &choice.space,
+        space,
         choice.illuminant.as_deref(),
         choice.daylight,
         &parts,
+        &reflectances,
     )?;
     let setup = match choice.bands {
         Some(b) => setup.with_bands(b),
