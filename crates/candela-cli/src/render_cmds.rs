@@ -259,6 +259,11 @@ pub struct RenderArgs {
     /// every colour). A `.xyze` output defaults to xyz.
     #[arg(long)]
     pub primaries: Option<String>,
+    /// Depth file, as `rpict -z`: the distance along each pixel's centre ray to the
+    /// first surface (raw 32-bit floats in the machine's byte order, top row first, no
+    /// header; 1e10 where the ray meets nothing), for `pinterp` and reprojection.
+    #[arg(short = 'z', value_name = "FILE.zbf")]
+    pub depth: Option<PathBuf>,
     /// Most horizontal pixels (one of -x/-y shrinks to keep square pixels, as rpict).
     #[arg(short = 'x', default_value_t = 512)]
     pub x: u32,
@@ -474,6 +479,9 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
     if let Some(path) = &a.error_map {
         write_error_map(path, &s.rendered, w, h)?;
     }
+    if let Some(path) = &a.depth {
+        write_depth(path, &scene, &opts)?;
+    }
     if !a.quiet {
         report(&s, &img, &a.output);
     }
@@ -548,6 +556,11 @@ fn run_spectral(a: RenderArgs) -> Result<()> {
         provenance("render", &a.scene, &opts)
     ));
     let img = write_picture(&a.output, img, &spec, a.primaries.as_deref(), a.quiet)?;
+    if let Some(path) = &a.depth {
+        // Depth does not depend on wavelength: any band's scene has the geometry.
+        let scene = load_scene_bands(&a.scene, None, Vec::new(), Some(bands[0]))?;
+        write_depth(path, &scene, &opts)?;
+    }
     if !a.quiet {
         let secs = t0.elapsed().as_secs_f64();
         let lum = img.luminance_values()?;
@@ -656,6 +669,13 @@ fn report(s: &RenderSummary, img: &candela_image::Image, out: &Path) {
         r.total_samples as f64 / s.seconds.max(1e-9) / 1e6,
         mean
     );
+}
+
+fn write_depth(path: &Path, scene: &Scene, o: &RenderOptions) -> Result<()> {
+    let proj = o.view.projection()?;
+    let z = candela_render::depth::depth_buffer(scene, &proj, o.width, o.height);
+    candela_image::io::write_bytes(path, &candela_render::depth::depth_bytes(&z))?;
+    Ok(())
 }
 
 fn write_error_map(path: &Path, r: &candela_render::Rendered, w: u32, h: u32) -> Result<()> {

@@ -555,3 +555,42 @@ fn spectral_bands_trace_the_paths_of_the_rgb_render() {
         "same seed {same}, other seed {noise}"
     );
 }
+
+#[test]
+fn depth_file_holds_the_distance_along_each_centre_ray() {
+    let d = scratch("depth");
+    let scene = d.join("cube.mgf");
+    std::fs::write(&scene, cube(1000.0)).unwrap();
+    let (pic, zbf) = (d.join("a.hdr"), d.join("a.zbf"));
+    // From (0.5, 0.05, 0.5) looking +y at the wall y = 1: the centre rays of an 8 x 8
+    // picture with -vh 60 meet that wall at 0.95 / (cos of their angle off the axis).
+    let r = render_small(
+        &scene,
+        &pic,
+        &["-vh", "60", "-vv", "60", "-z", p(&zbf), "-q"],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let bytes = std::fs::read(&zbf).unwrap();
+    assert_eq!(bytes.len(), 8 * 8 * 4);
+    let z: Vec<f32> = bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    let t = (30f64).to_radians().tan();
+    for (i, v) in z.iter().enumerate() {
+        let (x, y) = ((i % 8) as f64, (i / 8) as f64);
+        let (u, w) = (
+            ((x + 0.5) / 8.0 - 0.5) * 2.0 * t,
+            (0.5 - (y + 0.5) / 8.0) * 2.0 * t,
+        );
+        let want = 0.95 * (1.0 + u * u + w * w).sqrt();
+        assert!(
+            (*v as f64 - want).abs() < 1e-4 * want,
+            "pixel {i}: {v} vs {want}"
+        );
+    }
+    let bad = d.join("no_such_dir").join("a.zbf");
+    let r = render_small(&scene, &d.join("b.hdr"), &["-z", p(&bad), "-q"]);
+    assert!(!r.status.success());
+    assert!(!bad.exists());
+}

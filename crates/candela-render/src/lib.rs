@@ -6,6 +6,7 @@
 pub mod bvh;
 pub mod colour;
 pub mod denoise;
+pub mod depth;
 pub mod emitter_shape;
 pub mod error;
 pub mod geometry;
