@@ -9,6 +9,7 @@ mod demo;
 mod demo_office;
 mod falsecolor_cmd;
 mod image_cmds;
+mod interp_cmd;
 mod mgf_cmds;
 mod photo_cmds;
 mod render_cmds;
@@ -60,6 +61,9 @@ enum Command {
     Render(render_cmds::RenderArgs),
     /// Radiance or irradiance at points read from standard input (like rtrace).
     Trace(render_cmds::TraceArgs),
+    /// A new view from pictures with depth files, as pinterp (in-between frames, views
+    /// moved a little).
+    Interp(interp_cmd::InterpArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -94,6 +98,7 @@ fn main() {
         Command::Mgf(cmd) => mgf_cmds::run(cmd),
         Command::Render(args) => render_cmds::run_render(args),
         Command::Trace(args) => render_cmds::run_trace(args),
+        Command::Interp(args) => interp_cmd::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

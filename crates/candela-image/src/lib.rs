@@ -12,6 +12,7 @@ pub mod ldr;
 pub mod openexr;
 pub mod pfm;
 pub mod radiance;
+pub mod reproject;
 mod runs;
 pub mod stats;
 pub mod tiff;

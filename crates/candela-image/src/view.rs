@@ -500,6 +500,69 @@ impl Projection {
     }
 }
 
+impl Projection {
+    /// Where world point `p` appears: its image point (`[0,1]²`, `y` up, as
+    /// [`Projection::ray`] takes it) and its distance from the ray origin, or `None`
+    /// behind the view (Radiance `viewloc`). Perspective and parallel views only; other
+    /// types give `None` (see [`Projection::can_locate`]).
+    pub fn locate(&self, p: [f64; 3]) -> Option<([f64; 2], f64)> {
+        let v = &self.view;
+        let disp = [p[0] - v.point[0], p[1] - v.point[1], p[2] - v.point[2]];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let z = dot(disp, v.direction);
+        let (h2, v2) = (self.h_size * self.h_size, self.v_size * self.v_size);
+        let (x, y, dist) = match v.kind {
+            ViewType::Perspective => {
+                if z <= 1e-12 {
+                    return None;
+                }
+                let q = scale(disp, 1.0 / z);
+                (
+                    dot(q, self.hvec) / h2,
+                    dot(q, self.vvec) / v2,
+                    norm(disp) - v.fore,
+                )
+            }
+            ViewType::Parallel => (
+                dot(disp, self.hvec) / h2,
+                dot(disp, self.vvec) / v2,
+                z - v.fore,
+            ),
+            _ => return None,
+        };
+        if dist <= 0.0 {
+            return None;
+        }
+        Some(([x + 0.5 - v.shift, y + 0.5 - v.lift], dist))
+    }
+
+    /// Where a point infinitely far along direction `d` appears (a pixel whose ray met
+    /// nothing, as pinterp reprojects them): its image point, or `None` behind the view
+    /// or for views other than perspective (a parallel view sees no point at infinity).
+    pub fn locate_direction(&self, d: [f64; 3]) -> Option<[f64; 2]> {
+        let v = &self.view;
+        if v.kind != ViewType::Perspective {
+            return None;
+        }
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let z = dot(d, v.direction);
+        if z <= 1e-12 {
+            return None;
+        }
+        let q = scale(d, 1.0 / z);
+        let (h2, v2) = (self.h_size * self.h_size, self.v_size * self.v_size);
+        Some([
+            dot(q, self.hvec) / h2 + 0.5 - v.shift,
+            dot(q, self.vvec) / v2 + 0.5 - v.lift,
+        ])
+    }
+
+    /// Whether [`Projection::locate`] handles this view type.
+    pub fn can_locate(&self) -> bool {
+        matches!(self.view.kind, ViewType::Perspective | ViewType::Parallel)
+    }
+}
+
 fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
@@ -519,6 +582,28 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn locate_inverts_ray_for_perspective_and_parallel_views() {
+        for words in [
+            "-vtv -vp 1 2 3 -vd 0.3 1 -0.2 -vu 0 0 1 -vh 60 -vv 40 -vs 0.1 -vl -0.05",
+            "-vtl -vp 0 0 0 -vd 0 1 0 -vh 4 -vv 3",
+        ] {
+            let proj = View::from_words(words, None).unwrap().projection().unwrap();
+            for (x, y, t) in [(0.5, 0.5, 2.0), (0.1, 0.9, 5.5), (0.8, 0.2, 0.7)] {
+                let (o, d) = proj.ray(x, y).unwrap();
+                let p = [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
+                let ([u, v], dist) = proj.locate(p).unwrap();
+                assert!(
+                    (u - x).abs() < 1e-9 && (v - y).abs() < 1e-9,
+                    "{words}: {u} {v}"
+                );
+                assert!((dist - t).abs() < 1e-9, "{words}: {dist} vs {t}");
+            }
+        }
+        let proj = View::default().projection().unwrap();
+        assert!(proj.locate([0.0, -1.0, 0.0]).is_none(), "behind the eye");
+    }
 
     fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
         a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
