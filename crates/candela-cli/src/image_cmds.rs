@@ -66,6 +66,10 @@ pub struct ConvertArgs {
     /// grey turns pink in sRGB).
     #[arg(long)]
     absolute: bool,
+    /// Apply a camera colour calibration first (`candela calibrate chart`'s .cal or JSON,
+    /// or a Radiance macbethcal .cal file): tone curves, then the colour matrix.
+    #[arg(long)]
+    calibration: Option<PathBuf>,
 }
 
 /// Options of `candela compare`.
@@ -258,7 +262,11 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         .fill_buf()
         .map(candela_image::radiance::sniff)
         .with_context(|| format!("cannot read {}", args.input.display()))?;
-    if spec.format == Format::Radiance && starts_radiance {
+    let calibration = match &args.calibration {
+        Some(path) => Some(crate::calibrate_cmds::load_correction(path)?),
+        None => None,
+    };
+    if spec.format == Format::Radiance && starts_radiance && calibration.is_none() {
         let edit = StreamEdit {
             exposure: factor.unwrap_or(1.0),
             target,
@@ -288,6 +296,12 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         .with_context(|| format!("cannot read {}", args.input.display()))?;
     let d = io::decode(&bytes).map_err(|e| e.in_file(&args.input))?;
     let mut img: Image = d.image;
+    if let Some((corr, space)) = &calibration {
+        corr.apply_image(&mut img)?;
+        if let Some(space) = space {
+            img.colorimetry = Colorimetry::from_space(space);
+        }
+    }
     if let Some(k) = factor {
         img.apply_exposure(k);
     }

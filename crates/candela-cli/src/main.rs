@@ -3,6 +3,7 @@
 //! A thin layer over the library crates: each subcommand parses its flags, calls the
 //! library, and prints or writes the result.
 
+mod calibrate_cmds;
 mod chart;
 mod color;
 mod demo;
@@ -47,6 +48,9 @@ enum Command {
     Merge(photo_cmds::MergeArgs),
     /// Recover a camera response curve from bracketed exposures and save it as .rsp.
     Response(photo_cmds::ResponseArgs),
+    /// Camera colour calibration from a photographed Macbeth ColorChecker (as macbethcal).
+    #[command(subcommand)]
+    Calibrate(calibrate_cmds::CalibrateCommand),
     /// Luminaire photometry: IES LM-63 and EULUMDAT files.
     #[command(subcommand)]
     Ies(scene_cmds::IesCommand),
@@ -93,6 +97,7 @@ fn main() {
         Command::Falsecolor(args) => falsecolor_cmd::run(args),
         Command::Merge(args) => photo_cmds::merge(args),
         Command::Response(args) => photo_cmds::response(args),
+        Command::Calibrate(cmd) => calibrate_cmds::run(cmd),
         Command::Ies(cmd) => scene_cmds::run_ies(cmd),
         Command::Sky(args) => scene_cmds::run_sky(args),
         Command::Mgf(cmd) => mgf_cmds::run(cmd),

@@ -46,6 +46,9 @@ pub enum PhotoError {
     /// image, a non-positive luminance, ...).
     #[error("{0}")]
     Argument(String),
+    /// A colour chart could not be located, sampled or fitted.
+    #[error(transparent)]
+    Chart(#[from] crate::chart::ChartError),
     /// The response could not be recovered from these exposures.
     #[error("response recovery failed: {0}")]
     Response(String),

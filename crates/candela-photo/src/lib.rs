@@ -17,7 +17,8 @@
 //! 5. [`ghost`]: variance-based ghost regions filled from one frame.
 //! 6. [`flare`]: point-spread-function estimate and subtraction of scattered light.
 //! 7. [`calibrate`]: absolute luminance (cd/m² per unit) from a measurement or from
-//!    ISO, aperture and time.
+//!    ISO, aperture and time; [`chart`]: colour calibration from a photographed Macbeth
+//!    ColorChecker (tone curves and a matrix, `macbethcal`'s `.cal` form).
 //!
 //! [`simulate`] is the simulated camera the test suites use as ground truth.
 
@@ -26,6 +27,7 @@
 
 pub mod align;
 pub mod calibrate;
+pub mod chart;
 pub mod error;
 pub mod exif;
 pub mod exposure;
