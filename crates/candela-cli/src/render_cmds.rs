@@ -467,6 +467,7 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
         print_scene(&scene);
     }
     let spec = WriteSpec::for_path(&a.output, None, None)?;
+    check_depth_target(a.depth.as_deref())?;
     let s = render_with_progress(&scene, &opts, a.quiet)?;
     let mut img = s.rendered.image.clone();
     img.header.push(provenance("render", &a.scene, &opts));
@@ -522,6 +523,7 @@ fn run_spectral(a: RenderArgs) -> Result<()> {
     }
     let opts = options_of(&a)?;
     let spec = WriteSpec::for_path(&a.output, None, None)?;
+    check_depth_target(a.depth.as_deref())?;
     let t0 = Instant::now();
     let bands = candela_render::colour::band_triples();
     catch_interrupt();
@@ -670,6 +672,24 @@ fn report(s: &RenderSummary, img: &candela_image::Image, out: &Path) {
         r.total_samples as f64 / s.seconds.max(1e-9) / 1e6,
         mean
     );
+}
+
+/// Refuses a depth file whose folder does not exist before anything is rendered.
+fn check_depth_target(path: Option<&Path>) -> Result<()> {
+    if let Some(p) = path {
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if !dir.is_dir() {
+            bail!(
+                "-z {}: folder {} does not exist",
+                p.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 fn write_depth(path: &Path, scene: &Scene, o: &RenderOptions) -> Result<()> {

@@ -591,6 +591,13 @@ fn depth_file_holds_the_distance_along_each_centre_ray() {
     }
     let bad = d.join("no_such_dir").join("a.zbf");
     let r = render_small(&scene, &d.join("b.hdr"), &["-z", p(&bad), "-q"]);
-    assert!(!r.status.success());
-    assert!(!bad.exists());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("does not exist"),
+        "{err}"
+    );
+    assert!(
+        !bad.exists() && !d.join("b.hdr").exists(),
+        "refused before rendering"
+    );
 }
