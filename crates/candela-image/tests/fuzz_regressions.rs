@@ -50,6 +50,10 @@ fn jpeg_header_larger_than_its_data_is_refused() {
             &include_bytes!("fuzz_inputs/jpeg_slow_sof.jpg")[..],
             "41227 x 2055",
         ),
+        (
+            &include_bytes!("fuzz_inputs/jpeg_stray_bytes.jpg")[..],
+            "242 x 16634",
+        ),
     ] {
         let e = ldr::decode(bytes).unwrap_err();
         assert_truncated(&e, &format!("{size} JPEG"));
@@ -156,4 +160,48 @@ fn flat_pictures_compress_within_the_bounds() {
         let back = io::decode(&bytes).unwrap_or_else(|e| panic!("{format:?}: {e}"));
         assert_eq!((back.image.width(), back.image.height()), (w, h));
     }
+}
+
+/// Every input the campaign saved as a crash, an out-of-memory or a timeout, as found
+/// (`fuzz_inputs/campaign/TARGET/`; the PNGs with their chunk CRCs recomputed, since fuzz
+/// builds skip the CRC check): each goes through the target's decoder and through
+/// `io::decode` to a typed error, quickly. The tests above explain the causes; these
+/// files keep the variants the fuzzer found of each.
+#[test]
+fn every_saved_campaign_input_is_refused() {
+    use std::time::{Duration, Instant};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_inputs/campaign");
+    let mut seen = 0;
+    for target in [
+        "decode_png",
+        "decode_jpeg",
+        "decode_openexr",
+        "decode_image",
+    ] {
+        let mut files: Vec<_> = std::fs::read_dir(dir.join(target))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        assert!(!files.is_empty(), "{target}");
+        for path in files {
+            let bytes = std::fs::read(&path).unwrap();
+            let start = Instant::now();
+            let own = match target {
+                "decode_png" | "decode_jpeg" => ldr::decode(&bytes).map(|_| ()),
+                "decode_openexr" => openexr::decode(&bytes).map(|_| ()),
+                _ => io::decode(&bytes).map(|_| ()),
+            };
+            assert!(own.is_err(), "{}", path.display());
+            assert!(io::decode(&bytes).is_err(), "{}", path.display());
+            let took = start.elapsed();
+            assert!(
+                took < Duration::from_secs(10),
+                "{}: {took:?}",
+                path.display()
+            );
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 61);
 }

@@ -521,6 +521,19 @@ impl<H: Handler> Parser<H> {
             return self.client(Entity::Xf, args);
         }
         let spec = XfSpec::parse(&args[1..])?;
+        if !spec.dims.is_empty() {
+            // nested arrays multiply the passes over the innermost body: bound the product
+            let open: i64 = self
+                .state
+                .xf
+                .iter()
+                .filter_map(|l| l.spec.as_ref())
+                .map(XfSpec::instances)
+                .product();
+            if open.saturating_mul(spec.instances()) > super::xf::MAX_REPEAT {
+                return Err(ErrorKind::IllegalValue.into());
+            }
+        }
         let index = vec![0; spec.dims.len()];
         let restart = if spec.dims.is_empty() {
             None

@@ -98,10 +98,23 @@ impl Xform {
         x
     }
 
+    /// `self` applied `n` times, by repeated squaring: O(log n) products, so that a
+    /// `-i 1000000` or the last instances of an `-a 1000000` array cost microseconds (one
+    /// product per repeat made `xf -a 1000000 -i 1000000` 10^12 products, and an array's
+    /// instances quadratic). Powers of one matrix commute, so only the rounding differs
+    /// from the product taken `n` times, and it is smaller.
     fn pow(&self, n: usize) -> Xform {
         let mut r = Xform::IDENTITY;
-        for _ in 0..n {
-            r = self.after(&r);
+        let mut base = *self;
+        let mut n = n;
+        while n > 0 {
+            if n & 1 == 1 {
+                r = base.after(&r);
+            }
+            n >>= 1;
+            if n > 0 {
+                base = base.after(&base);
+            }
         }
         r
     }
@@ -121,8 +134,11 @@ pub struct XfSpec {
     pub dims: Vec<usize>,
 }
 
-/// Largest `-i`/`-a` count (and product of `-a` counts) we accept (the C library has no bound but loops that long are a
-/// denial of service).
+/// Largest `-i`/`-a` count we accept, and the largest number of array instances: the
+/// product of the `-a` counts of one `xf` and of all the arrays open around it (nested
+/// `xf -a` levels multiply the passes over the innermost body, so without the bound on
+/// the product six nested `xf -a 1000000` lines in a 100-byte file would ask for 10^36
+/// passes). The C library has no bound, but loops that long are a denial of service.
 pub const MAX_REPEAT: i64 = 1_000_000;
 
 impl XfSpec {
@@ -207,6 +223,11 @@ impl XfSpec {
         Ok(XfSpec { segments, dims })
     }
 
+    /// The number of array instances (the product of the `-a` counts; 1 without arrays).
+    pub fn instances(&self) -> i64 {
+        self.dims.iter().map(|&n| n as i64).product()
+    }
+
     /// The transform of one array instance (`index[k]` for each `-a` dimension).
     pub fn instance(&self, index: &[usize]) -> Xform {
         let mut total = Xform::IDENTITY;
@@ -263,6 +284,33 @@ mod tests {
             XfSpec::parse(&["-a", "0"]).unwrap_err(),
             ErrorKind::IllegalValue
         );
+    }
+
+    #[test]
+    fn powers_by_squaring() {
+        // the same transform as the product taken n times, to rounding
+        let s = XfSpec::parse(&["-rz", "7", "-s", "1.01", "-t", "0.5", "-1", "2"]).unwrap();
+        let x = s.instance(&[]);
+        for n in [0usize, 1, 2, 3, 5, 8, 13, 64, 100] {
+            let mut slow = Xform::IDENTITY;
+            for _ in 0..n {
+                slow = x.after(&slow);
+            }
+            let fast = x.pow(n);
+            let tol = 1e-12 * (1.0 + slow.scale);
+            for i in 0..3 {
+                for j in 0..3 {
+                    assert!((fast.m[i][j] - slow.m[i][j]).abs() < tol, "n {n}");
+                }
+                assert!((fast.t[i] - slow.t[i]).abs() < tol * 100.0, "n {n}");
+            }
+            assert!((fast.scale - slow.scale).abs() < tol, "n {n}");
+        }
+        // a million repeats and the last instance of a million-array: immediate
+        let s = XfSpec::parse(&["-a", "1000000", "-i", "1000000", "-rz", "1"]).unwrap();
+        let x = s.instance(&[999_999]);
+        assert!(close(x.point([0.0; 3]), [0.0; 3]));
+        assert_eq!(s.instances(), 1_000_000);
     }
 
     #[test]
