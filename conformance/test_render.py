@@ -49,8 +49,9 @@ PARTS = 4            # our picture = mean of 4 renders with seeds 1..4; their sp
 # Radiance multiplies reflectances in its own RGB (primaries within 0.01 of sRGB's, equal-energy
 # white); candela's default prefilters into Sharp RGB (seed App. C), which differs from it by up
 # to 7 % in luminance where light has bounced several times off one saturated colour (the red
-# corner of `cornell`). Like is compared with like: render in sRGB when the renderer offers it.
-LIKE_RADIANCE = ["--space", "srgb"]
+# corner of `cornell`). Like is compared with like: render with Radiance's arithmetic (`--space
+# radiance`: its primaries, colours multiplied channel by channel) when the renderer offers it.
+LIKE_RADIANCE = ["--space", "radiance"]
 BOUNCES = 10          # Radiance side: -ab 8 and -lr -10 (ten reflections, Russian roulette)
 
 TOL_MEAN = 0.02

@@ -106,7 +106,8 @@ pub struct SceneArgs {
     /// srgb or xyz. `auto` predicts, from the scene's own reflectance and emitter
     /// spectra, how far each space's per-channel products fall from the spectral
     /// colours of single and paired reflections, takes the closest (Sharp on ties) and
-    /// says why.
+    /// says why. `radiance` multiplies colours channel by channel in Radiance's RGB, as
+    /// Radiance does (for comparing with it).
     #[arg(long, default_value = "auto")]
     pub space: String,
     /// Dominant illuminant to prefilter for (A, D65, F2, 3000K, ..., or a file of

@@ -6,6 +6,9 @@
 //!
 //! - XYZ: each of X, Y, Z divided by the source white's;
 //! - Sharp RGB: each of R, G, B divided by the source white's (the right half of Eq. 2);
+//! - Radiance RGB: each channel divided too, which is Radiance's own arithmetic (its
+//!   primaries with an equal-energy white, colours multiplied channel by channel), for
+//!   like-for-like comparisons with Radiance;
 //! - any other RGB space (sRGB): "applying both Eq. (1) and Eq. (2) prior to rendering",
 //!   a von Kries adaptation in Sharp RGB from the source white to the space's own white,
 //!   then into the space. Dividing by the white in sRGB itself instead (a von Kries in
@@ -48,7 +51,7 @@ pub struct Prefilter {
 fn balance_matrix(space: &RgbSpace, white_xyz: Xyz, white_rgb: [f64; 3]) -> Result<Mat3> {
     let per_channel = Mat3::diag(white_rgb.map(|c| 1.0 / c)).mul(&space.from_xyz_matrix());
     match space.name() {
-        "xyz" | "sharp" => Ok(per_channel),
+        "xyz" | "sharp" | "radiance" => Ok(per_channel),
         _ => {
             let adapt = Cat::Sharp.adaptation_matrix(white_xyz, space.white_xyz())?;
             // The space's white at Y = 1 is (1, 1, 1) up to its matrix's rounding; divide

@@ -155,7 +155,8 @@ fn dominant_illuminant(
 }
 
 impl ColourSetup {
-    /// Chooses the rendering space (`srgb`, `sharp`, `xyz`, or `auto`: the one
+    /// Chooses the rendering space (`srgb`, `sharp`, `xyz`, `radiance` (Radiance's
+    /// arithmetic, for comparisons with it), or `auto`: the one
     /// [`candela_color::working_space::rank_spaces`] predicts closest for the scene's
     /// `reflectances` under its emitters) and the dominant illuminant: `name` when
     /// given, D65 when the scene is daylit, else the mix of the emitter spectra weighted
@@ -186,10 +187,11 @@ impl ColourSetup {
             }
             "srgb" => RgbSpace::srgb(),
             "sharp" => RgbSpace::sharp(),
+            "radiance" => RgbSpace::radiance(),
             "xyz" => RgbSpace::xyz(),
             other => {
                 return Err(RenderError::Options(format!(
-                    "rendering space {other:?}: expected auto, srgb, sharp or xyz"
+                    "rendering space {other:?}: expected auto, sharp, srgb, xyz or radiance"
                 )))
             }
         };
