@@ -19,6 +19,9 @@ by `candela convert --calibration`, with CIEDE2000 computed by colour-science.
 * `pcomb -f ours.cal` equals `candela convert --calibration ours.cal` (and the JSON) to
   1 %; `candela tonemap -f ours.cal` matches `pcond -f ours.cal`.
 * Bad inputs fail with a message naming the problem and write no file.
+* A real photograph (conformance/chart_photos/, PlantCV's source1_img.png), linearised
+  by `candela convert`: both tools' corrections, applied by `pcomb -f`, reduce the
+  CIEDE2000 against macbethcal's references; candela's default is not worse.
 """
 
 from __future__ import annotations
@@ -310,6 +313,94 @@ def test_bad_inputs_fail_cleanly(radiance_bin, candela_bin, tmp_path, case):
     assert r.returncode != 0
     assert want in r.stderr, r.stderr
     assert not out.exists() and not (tmp_path / "c.json").exists()
+
+
+
+# A real photograph: PlantCV's tests/testdata/source1_img.png (conformance/chart_photos/
+# SOURCES.md), an 8-bit sRGB picture of a classic 24-patch chart standing on its side in
+# a phenotyping cabinet (dark skin at the upper right of the picture, white at the upper
+# left). Corners from the patch centres (least-squares projective fit, 0.5 px residual),
+# in macbethcal -p order, y from the bottom.
+REAL_PHOTO = Path(__file__).resolve().parent / "chart_photos" / "plantcv_source1.png"
+REAL_CORNERS = [244, 178, 242, 51, 160, 180, 158, 53]
+
+
+def patch_means(pic, corners, frac=0.4):
+    """Mean of the central `frac` x `frac` of each patch (chart order), from the corners
+    (macbethcal -p order, y from the bottom) by the projective map of the unit square."""
+    h = pic.shape[0]
+    ul, ur, ll, lr = (corners[i:i + 2] for i in range(0, 8, 2))
+    quad = [(x, h - y) for x, y in (ul, ur, lr, ll)]
+    m = homography([(0, 0), (1, 0), (1, 1), (0, 1)], quad)
+    inv = np.linalg.inv(m)
+    yy, xx = np.mgrid[0:h, 0:pic.shape[1]]
+    p = np.stack([xx + 0.5, yy + 0.5, np.ones_like(xx)], -1).astype(float) @ inv.T
+    s, t = p[..., 0] / p[..., 2] * 6, p[..., 1] / p[..., 2] * 4
+    out = []
+    for i in range(24):
+        r, c = divmod(i, 6)
+        sel = ((np.abs(s - c - 0.5) < frac / 2) & (np.abs(t - r - 0.5) < frac / 2))
+        assert sel.sum() >= 16, (i, sel.sum())
+        out.append(pic[sel].mean(0))
+    return np.array(out)
+
+
+def test_real_photograph_against_macbethcal(radiance_bin, candela_bin, macbeth_refs, tmp_path):
+    """Both tools calibrate from the real photograph (linearised by `candela convert`),
+    fitting macbethcal's references; each correction is applied with `pcomb -f` to the
+    photograph and the corrected patches are compared with the references (CIEDE2000 by
+    colour-science). Both must more than halve the error; candela with macbethcal's
+    method must give macbethcal's corrected colours within 4 % where macbethcal's fit is
+    good (see below why not 1 %), and candela's default fit must not be worse than
+    macbethcal's on the mean."""
+    refs = macbeth_refs
+    pic = tmp_path / "photo.hdr"
+    run([candela_bin, "convert", REAL_PHOTO, pic])
+    table = tmp_path / "refs.txt"
+    np.savetxt(table, colour.XYZ_to_xyY(refs @ NPM.T), fmt="%.7f")
+    corners = ",".join(map(str, REAL_CORNERS))
+    theirs_cal = tmp_path / "theirs.cal"
+    run([radiance_bin / "macbethcal", "-p", *REAL_CORNERS, pic, theirs_cal],
+        env=radiance_env(radiance_bin))
+    cals = {}
+    for name, extra in (("ls", ["--iterations", "0", "--macbethcal-curves"]), ("ours", [])):
+        cals[name] = tmp_path / f"{name}.cal"
+        r = subprocess.run([str(candela_bin), "calibrate", "chart", str(pic), "--corners",
+                            corners, "-o", str(cals[name]), "--reference", str(table),
+                            "--json", str(tmp_path / f"{name}.json"), *extra],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    raw = patch_means(read_hdr(radiance_bin, pic), REAL_CORNERS)
+    # Before: the linearised camera values scaled by one factor fitted on the neutral row.
+    k = (raw[18:] * refs[18:]).sum() / (raw[18:] ** 2).sum()
+    d_before = de2000(refs, k * raw)
+    got = {}
+    for name, cal in (("macbethcal", theirs_cal), ("ls", cals["ls"]), ("ours", cals["ours"])):
+        out = tmp_path / f"corr_{name}.hdr"
+        with open(out, "wb") as f:
+            run([radiance_bin / "pcomb", "-f", cal.resolve(), pic],
+                env=radiance_env(radiance_bin), stdout=f)
+        got[name] = patch_means(read_hdr(radiance_bin, out), REAL_CORNERS)
+    d = {n: de2000(refs, v) for n, v in got.items()}
+    good = d["macbethcal"] < 1.5
+    rel = np.abs(got["ls"] - got["macbethcal"]).max(1) / np.abs(got["macbethcal"]).max(1)
+    doc = json.loads((tmp_path / "ours.json").read_text())
+    RESULTS["real photograph (PlantCV source1_img)"] = (
+        f"before mean dE00 {d_before.mean():.2f} (max {d_before.max():.2f}); macbethcal "
+        f"{d['macbethcal'].mean():.3f} (max {d['macbethcal'].max():.2f}); ours with "
+        f"macbethcal's method {d['ls'].mean():.3f} (max {d['ls'].max():.2f}); ours "
+        f"{d['ours'].mean():.3f} (max {d['ours'].max():.2f}); JSON (fit data) "
+        f"{doc['mean_delta_e2000_after']:.3f}; macbethcal's method vs macbethcal on "
+        f"{good.sum()} good patches: max {100 * rel[good].max():.2f} %, all 24: "
+        f"max {100 * rel.max():.2f} %")
+    for n in d:
+        assert d[n].mean() < 0.5 * d_before.mean(), (n, d[n].mean(), d_before.mean())
+    # The two tools sample differently (macbethcal: plain mean of the central 30 %; candela:
+    # robust mean of the inner half: up to 1 % on the patches of this 8-bit picture and
+    # 3.8 % on the black one, which moves the bottom of the curves; and macbethcal's
+    # white patch reads 1.004 (255) in all three channels: 4 % here, not 1 %.
+    assert good.sum() >= 12 and rel[good].max() <= 0.04, (rel, d["macbethcal"])
+    assert d["ours"].mean() <= d["macbethcal"].mean() + 0.02, (d["ours"], d["macbethcal"])
 
 
 def test_zz_report():

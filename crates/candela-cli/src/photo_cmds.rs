@@ -81,8 +81,16 @@ pub struct MergeArgs {
     /// cd/m² per unit of merged value for --calibrate exif (ISO 12232 saturation: 1.2).
     #[arg(long, default_value_t = SATURATION_CAMERA_CONSTANT)]
     camera_constant: f64,
+    /// Apply a camera colour calibration to the merged picture (`candela calibrate
+    /// chart`'s .cal or JSON, or a Radiance macbethcal .cal file): tone curves, then the
+    /// colour matrix, as `candela convert --calibration`; after --deghost and --deflare,
+    /// before --calibrate and --primaries. A JSON file also labels the result with its
+    /// working space.
+    #[arg(long, value_name = "FILE")]
+    calibration: Option<PathBuf>,
     /// Output primaries (an RGB space name: srgb, radiance, rec2020, ... or xyz);
-    /// default: those of the exposures (sRGB).
+    /// default: those of the exposures (sRGB), or the working space of a JSON
+    /// --calibration.
     #[arg(long)]
     primaries: Option<String>,
     /// Format-specific encoding (as for `candela convert`).
@@ -181,6 +189,10 @@ pub fn merge(a: MergeArgs) -> Result<()> {
     };
     let method = Method::from_name(a.calibrate_response.as_deref().unwrap_or("auto"))?;
     let given = a.response.as_deref().map(Response::load).transpose()?;
+    let correction = match &a.calibration {
+        Some(path) => Some(crate::calibrate_cmds::load_correction(path)?),
+        None => None,
+    };
 
     let progress = bar(6);
     let (frames, shifts, assumed) = load_bracket(&a.bracket, &progress)?;
@@ -249,6 +261,13 @@ pub fn merge(a: MergeArgs) -> Result<()> {
         ));
     }
     progress.inc(1);
+    if let (Some((corr, space)), Some(path)) = (&correction, &a.calibration) {
+        corr.apply_image(&mut img)?;
+        if let Some(space) = space {
+            img.colorimetry = Colorimetry::from_space(space);
+        }
+        notes.push(format!("colour calibration: {}", path.display()));
+    }
     if let Some(m) = &measurement {
         calibrate::calibrate_to(&mut img, m)?;
     } else if from_exif {

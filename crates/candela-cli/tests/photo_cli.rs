@@ -346,3 +346,116 @@ fn merge_reads_exif_and_calibrates_from_it() {
     let expect = truth_y * 16.0 * 1.2;
     assert!((ours / expect - 1.0).abs() < 0.1, "{ours} vs {expect}");
 }
+
+/// A chart calibration (`candela calibrate chart` on a synthetic chart whose camera mixes
+/// channels), as a .cal and a JSON file in `dir`.
+fn chart_calibration(dir: &Path) -> (PathBuf, PathBuf) {
+    use candela_color::{illuminant, Grid, Mat3, RgbSpace};
+    use candela_photo::chart;
+    let (w, h) = (180u32, 120u32);
+    let e = illuminant::cie_e(&Grid::visible_5nm());
+    let refs = chart::references(&e, &RgbSpace::radiance()).unwrap();
+    let cam = Mat3([[0.85, 0.1, 0.05], [0.1, 0.8, 0.1], [0.0, 0.15, 0.85]]);
+    let mut data = vec![0.02f32; (w * h * 3) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let (u, v) = (x as f64 * 6.0 / w as f64, y as f64 * 4.0 / h as f64);
+            let (c, r) = (u as usize, v as usize);
+            if !(0.1..0.9).contains(&(u - c as f64)) || !(0.1..0.9).contains(&(v - r as f64)) {
+                continue;
+            }
+            let s = cam.apply(refs[r * 6 + c]);
+            for k in 0..3 {
+                data[((y * w + x) * 3) as usize + k] = (0.7 * s[k].max(0.0)) as f32;
+            }
+        }
+    }
+    let photo = dir.join("chart.hdr");
+    let img = Image::from_data(w, h, Channels::Rgb, data).unwrap();
+    io::write(
+        &photo,
+        &img,
+        &WriteSpec::for_path(&photo, None, None).unwrap(),
+    )
+    .unwrap();
+    let (cal, js) = (dir.join("cam.cal"), dir.join("cam.json"));
+    let o = candela(&[
+        "calibrate",
+        "chart",
+        p(&photo),
+        "--corners",
+        "0,119,179,119,0,0,179,0",
+        "-o",
+        p(&cal),
+        "--json",
+        p(&js),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (cal, js)
+}
+
+#[test]
+fn merge_applies_a_chart_calibration_like_convert() {
+    let d = scratch("chartcal");
+    let (_, list, _) = bracket(&d, "png", 0);
+    let (cal, js) = chart_calibration(&d);
+    let plain = d.join("plain.exr");
+    let o = candela(&["merge", "--list", p(&list), "-o", p(&plain)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for src in [&cal, &js] {
+        // merge --calibration equals merge, then convert --calibration.
+        let (merged, converted) = (d.join("merged.exr"), d.join("converted.exr"));
+        let o = candela(&[
+            "merge",
+            "--list",
+            p(&list),
+            "-o",
+            p(&merged),
+            "--calibration",
+            p(src),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        let o = candela(&["convert", "--calibration", p(src), p(&plain), p(&converted)]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (a, b, raw) = (
+            io::read(&merged).unwrap().image,
+            io::read(&converted).unwrap().image,
+            io::read(&plain).unwrap().image,
+        );
+        assert_eq!(a.colorimetry, b.colorimetry, "{src:?}");
+        let mut worst = 0.0f64;
+        let mut moved = 0.0f64;
+        for ((x, y), z) in a.data().iter().zip(b.data()).zip(raw.data()) {
+            let scale = (y.abs() as f64).max(1e-3);
+            worst = worst.max((x - y).abs() as f64 / scale);
+            moved = moved.max((x - z).abs() as f64 / scale);
+        }
+        println!("merge --calibration {src:?}: max rel. difference to convert {worst:.2e}");
+        assert!(worst < 2e-3, "{src:?}: {worst}");
+        assert!(moved > 0.01, "{src:?}: the calibration changed nothing");
+        let text = String::from_utf8_lossy(&std::fs::read(&merged).unwrap()).into_owned();
+        assert!(text.contains("colour calibration"), "no header note");
+    }
+    // The JSON labels the result with its working space (Radiance primaries).
+    let img = io::read(&d.join("merged.exr")).unwrap().image;
+    assert_ne!(img.colorimetry, Colorimetry::srgb());
+    // A bad calibration file is refused before any work, and nothing is written.
+    let bad = d.join("bad.cal");
+    std::fs::write(&bad, "not a calibration\n").unwrap();
+    let out = d.join("never.exr");
+    refused(
+        &[
+            "merge",
+            "--list",
+            p(&list),
+            "-o",
+            p(&out),
+            "--calibration",
+            p(&bad),
+        ],
+        &d,
+        &out,
+        "bad.cal",
+    );
+}

@@ -28,6 +28,7 @@ use candela_color::chromaticity::{xyy_to_xyz, xyz_to_lab};
 use candela_color::delta_e::ciede2000;
 use candela_color::{colorchecker, Cat, Mat3, Observer, RgbSpace, Spectrum};
 use candela_image::{Channels, Colorimetry, Image};
+use rayon::prelude::*;
 use thiserror::Error;
 
 /// Patches of the classic chart.
@@ -265,13 +266,16 @@ impl PatchSample {
 /// picture has no such level; give one explicitly when its sensor saturated.
 pub const LDR_CLIP_LEVEL: f64 = 0.99;
 
+/// Median by selection (linear time; the order of `v` is changed).
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
+    let n = v.len();
+    let m = n / 2;
+    let (lower, mid, _) = v.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
+    if n % 2 == 1 {
+        *mid
     } else {
-        0.5 * (v[m - 1] + v[m])
+        let below = lower.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (below + *mid)
     }
 }
 
@@ -292,8 +296,8 @@ pub fn sample(img: &Image, corners: &Corners, clip: Option<f64>) -> Result<Vec<P
     let names = patch_names();
     let lo = 0.5 - INNER / 2.0;
     let hi = 0.5 + INNER / 2.0;
-    let mut out = Vec::with_capacity(PATCHES);
-    for p in 0..PATCHES {
+    // Patches are independent: sampled in parallel, errors reported in chart order.
+    let sample_patch = |p: usize| -> Result<PatchSample> {
         let (row, col) = (p / COLUMNS, p % COLUMNS);
         // Bounding box of the inner region in picture coordinates.
         let mut bx = [f64::INFINITY, f64::NEG_INFINITY];
@@ -310,7 +314,8 @@ pub fn sample(img: &Image, corners: &Corners, clip: Option<f64>) -> Result<Vec<P
         let x1 = (bx[1].ceil().max(0.0) as u32).min(w - 1);
         let y0 = by[0].floor().max(0.0) as u32;
         let y1 = (by[1].ceil().max(0.0) as u32).min(h - 1);
-        let mut pix: Vec<[f64; 3]> = Vec::new();
+        let area = (x1.saturating_sub(x0) as usize + 1) * (y1.saturating_sub(y0) as usize + 1);
+        let mut pix: Vec<[f64; 3]> = Vec::with_capacity(area);
         let mut clipped = 0;
         for y in y0..=y1 {
             for x in x0..=x1 {
@@ -343,43 +348,54 @@ pub fn sample(img: &Image, corners: &Corners, clip: Option<f64>) -> Result<Vec<P
         let mut centre = [0.0; 3];
         let mut spread = [0.0; 3];
         if !pix.is_empty() {
+            let mut v: Vec<f64> = Vec::with_capacity(pix.len());
             for c in 0..3 {
-                let mut v: Vec<f64> = pix.iter().map(|p| p[c]).collect();
+                v.clear();
+                v.extend(pix.iter().map(|p| p[c]));
                 centre[c] = median(&mut v);
-                let mut dev: Vec<f64> = v.iter().map(|x| (x - centre[c]).abs()).collect();
-                spread[c] = 1.4826 * median(&mut dev);
+                for x in v.iter_mut() {
+                    *x = (*x - centre[c]).abs();
+                }
+                spread[c] = 1.4826 * median(&mut v);
             }
         }
-        let keep: Vec<[f64; 3]> = pix
-            .iter()
-            .copied()
-            .filter(|p| {
-                (0..3).all(|c| {
-                    (p[c] - centre[c]).abs() <= 4.0 * spread[c] + 1e-6 * centre[c].abs() + 1e-30
-                })
+        let inlier = |p: &[f64; 3]| {
+            (0..3).all(|c| {
+                (p[c] - centre[c]).abs() <= 4.0 * spread[c] + 1e-6 * centre[c].abs() + 1e-30
             })
-            .collect();
-        let keep = if keep.is_empty() { pix.clone() } else { keep };
+        };
+        let mut kept = pix.iter().filter(|p| inlier(p)).count();
+        let all = kept == 0;
+        if all {
+            kept = pix.len();
+        }
+        let keep = || pix.iter().filter(move |p| all || inlier(p));
         let mut mean = [0.0; 3];
         let mut sd = [0.0; 3];
-        if !keep.is_empty() {
-            let k = keep.len() as f64;
+        if kept > 0 {
+            let k = kept as f64;
             for c in 0..3 {
-                mean[c] = keep.iter().map(|p| p[c]).sum::<f64>() / k;
+                mean[c] = keep().map(|p| p[c]).sum::<f64>() / k;
                 let var =
-                    keep.iter().map(|p| (p[c] - mean[c]).powi(2)).sum::<f64>() / (k - 1.0).max(1.0);
+                    keep().map(|p| (p[c] - mean[c]).powi(2)).sum::<f64>() / (k - 1.0).max(1.0);
                 sd[c] = var.sqrt();
             }
         }
-        out.push(PatchSample {
+        Ok(PatchSample {
             mean,
             std_dev: sd,
             pixels,
-            kept: keep.len(),
+            kept,
             clipped,
             is_clipped,
-        });
-    }
+        })
+    };
+    let out: Vec<PatchSample> = (0..PATCHES)
+        .into_par_iter()
+        .map(sample_patch)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect::<Result<_>>()?;
     let neutral_clipped = NEUTRALS.iter().any(|&i| out[i].is_clipped);
     let colour_clipped = out.iter().filter(|s| s.is_clipped).count();
     if neutral_clipped || colour_clipped > MAX_CLIPPED {
