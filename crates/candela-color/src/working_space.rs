@@ -37,8 +37,9 @@ pub struct SpaceRanking {
     pub errors: Vec<(&'static str, f64)>,
     /// The chosen space's name.
     pub chosen: &'static str,
-    /// Reflectances and emitter spectra the prediction used.
+    /// Distinct reflectances the prediction used.
     pub reflectances: usize,
+    /// Emitter spectra the prediction used.
     pub sources: usize,
 }
 

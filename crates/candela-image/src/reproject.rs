@@ -48,7 +48,9 @@ pub enum Fill {
 pub struct Options {
     /// Relative depth difference under which two points coincide (pinterp `-t`, 0.02).
     pub threshold: f64,
+    /// What coincident points do.
     pub coincide: Coincide,
+    /// How holes are filled.
     pub fill: Fill,
 }
 
@@ -64,15 +66,21 @@ impl Default for Options {
 
 /// One input: a picture, its depth (one value per pixel, top row first) and its view.
 pub struct Source<'a> {
+    /// The picture.
     pub image: &'a Image,
+    /// Its depth, one value per pixel, top row first (`render -z`, `rpict -z`).
     pub depth: &'a [f32],
+    /// The view it was rendered from.
     pub view: Projection,
 }
 
 /// The new view's picture, its depth and how many of its pixels were holes.
 pub struct Reprojected {
+    /// The new view's picture (RGB).
     pub image: Image,
+    /// Its depth per pixel, top row first (1e10 where nothing landed).
     pub depth: Vec<f32>,
+    /// Pixels nothing landed on, before filling.
     pub holes: usize,
 }
 
