@@ -403,6 +403,79 @@ def test_real_photograph_against_macbethcal(radiance_bin, candela_bin, macbeth_r
     assert d["ours"].mean() <= d["macbethcal"].mean() + 0.02, (d["ours"], d["macbethcal"])
 
 
+
+# Automatic detection (no --corners): the synthetic perspective photograph, the real
+# photograph, and a picture without a chart.
+def detect(candela_bin, pic, out, *extra):
+    return subprocess.run([str(candela_bin), "calibrate", "chart", str(pic), "-o", str(out),
+                           "--json", str(out.with_suffix(".json")), *map(str, extra)],
+                          capture_output=True, text=True)
+
+
+def apply_json(doc, rgb):
+    """Curves (piecewise linear, extended linearly past both ends), then the matrix."""
+    out = np.empty_like(rgb)
+    for c in range(3):
+        x, y = np.array(doc["curve_x"][c]), np.array(doc["curve_y"][c])
+        v = rgb[:, c]
+        k = np.clip(np.searchsorted(x, v) - 1, 0, len(x) - 2)
+        out[:, c] = y[k] + (v - x[k]) * (y[k + 1] - y[k]) / (x[k + 1] - x[k])
+    return out @ np.array(doc["matrix"]).T
+
+
+def test_detects_the_chart_like_given_corners(radiance_bin, candela_bin, tmp_path):
+    refs = ohta_references()
+    pic = tmp_path / "chart.hdr"
+    write_hdr(radiance_bin, photograph(refs), pic)
+    given, found = tmp_path / "given.cal", tmp_path / "found.cal"
+    calibrate(candela_bin, pic, given, "--json", given.with_suffix(".json"))
+    r = detect(candela_bin, pic, found)
+    assert r.returncode == 0 and "detected chart" in r.stderr, r.stderr
+    doc = json.loads(found.with_suffix(".json").read_text())
+    size = np.hypot(QUAD[1][0] - QUAD[0][0], QUAD[1][1] - QUAD[0][1])
+    err = np.hypot(*(np.reshape(doc["corners"], (4, 2)) - np.reshape(corners_arg(), (4, 2))).T)
+    assert err.max() <= 0.02 * size, (doc["corners"], corners_arg())
+    # Both corrections applied from their JSON (full precision, no RGBE rounding) to the
+    # noise-free camera value of each patch.
+    outs = [apply_json(json.loads(c.with_suffix(".json").read_text()), camera(refs))
+            for c in (given, found)]
+    d = de2000(outs[0], outs[1])
+    RESULTS["detection, synthetic perspective chart"] = (
+        f"corners off by {err.max():.2f} px at most ({100 * err.max() / size:.2f} % of the "
+        f"chart width), fits differ by {d.mean():.4f} (max {d.max():.4f}) dE00")
+    assert d.max() <= 0.1, d
+
+
+def test_detects_the_real_photograph(candela_bin, tmp_path):
+    hdr = tmp_path / "real.hdr"
+    run([str(candela_bin), "convert", str(REAL_PHOTO), str(hdr)])
+    out = tmp_path / "real.cal"
+    r = detect(candela_bin, hdr, out)
+    assert r.returncode == 0 and "detected chart" in r.stderr, r.stderr
+    doc = json.loads(out.with_suffix(".json").read_text())
+    err = np.hypot(*(np.reshape(doc["corners"], (4, 2)) - np.reshape(REAL_CORNERS, (4, 2))).T)
+    RESULTS["detection, real photograph"] = (
+        f"corners off by {err.max():.2f} px at most from SOURCES.md's, "
+        f"{r.stderr.splitlines()[0]}")
+    assert err.max() <= 0.02 * 127, doc["corners"]
+    # The PNG itself: found, then refused for its clipped white (default --clip 0.99).
+    r = detect(candela_bin, REAL_PHOTO, tmp_path / "png.cal")
+    assert r.returncode != 0 and "detected chart" in r.stderr and "clipped" in r.stderr, r.stderr
+
+
+def test_refuses_a_picture_without_a_chart(radiance_bin, candela_bin, tmp_path):
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[0:H, 0:W]
+    scene = 0.2 + 0.1 * np.sin(xx / 40.0)[..., None] * np.array([1.0, 0.8, 0.6])
+    pic = tmp_path / "nochart.hdr"
+    write_hdr(radiance_bin, (scene * (1 + 0.01 * rng.standard_normal((H, W, 3))))
+              .astype(np.float32), pic)
+    out = tmp_path / "x.cal"
+    r = detect(candela_bin, pic, out)
+    assert r.returncode != 0 and ("no colour chart" in r.stderr or "unsure" in r.stderr), r.stderr
+    assert not out.exists()
+
+
 def test_zz_report():
     """Print the measured numbers (pytest -s shows them)."""
     for k, v in RESULTS.items():

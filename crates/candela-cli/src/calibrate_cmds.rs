@@ -9,6 +9,7 @@ use anyhow::{bail, Context, Result};
 use candela_color::{illuminant, Mat3, RgbSpace};
 use candela_image::io::{self, WriteSpec};
 use candela_photo::chart::{self, Corners, Correction, Fit, PatchSample};
+use candela_photo::chart_detect;
 use clap::{Args, Subcommand};
 use serde_json::{json, Value};
 
@@ -28,12 +29,12 @@ pub struct ChartArgs {
     photo: PathBuf,
     /// Chart corners in pixels, `xul,yul,xur,yur,xll,yll,xlr,ylr`: upper left (dark skin),
     /// upper right (bluish green), lower left (white), lower right (black), with y
-    /// measured from the bottom of the picture (as `macbethcal -p`).
+    /// measured from the bottom of the picture (as `macbethcal -p`). Without it the
+    /// chart is detected automatically (and refused when detection is unsure).
     #[arg(
         long,
         value_delimiter = ',',
         allow_negative_numbers = true,
-        required = true,
         value_name = "X,Y,..."
     )]
     corners: Vec<f64>,
@@ -89,7 +90,6 @@ pub fn run(cmd: CalibrateCommand) -> Result<()> {
 
 fn chart_cmd(args: ChartArgs) -> Result<()> {
     let space = RgbSpace::by_name(&args.space)?;
-    let corners = Corners::from_slice(&args.corners)?;
     let refs = match &args.reference {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -103,6 +103,20 @@ fn chart_cmd(args: ChartArgs) -> Result<()> {
     let ldr = matches!(decoded.format, io::Format::Png | io::Format::Jpeg);
     let clip = args.clip.or_else(|| ldr.then_some(chart::LDR_CLIP_LEVEL));
     let img = decoded.image;
+    let corners = if args.corners.is_empty() {
+        let d = chart_detect::detect(&img)
+            .with_context(|| format!("cannot find the chart in {}", args.photo.display()))?;
+        let c = d.corners;
+        eprintln!(
+            "candela calibrate chart: detected chart, --corners {:.1},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1} \
+             (confidence {:.2}, {} of 24 patches found, colour residual {:.3}, pitch {:.1} px)",
+            c.ul[0], c.ul[1], c.ur[0], c.ur[1], c.ll[0], c.ll[1], c.lr[0], c.lr[1],
+            d.confidence, d.found, d.residual, d.pitch
+        );
+        c
+    } else {
+        Corners::from_slice(&args.corners)?
+    };
     let samples = chart::sample(&img, &corners, clip)
         .with_context(|| format!("cannot sample the chart in {}", args.photo.display()))?;
     let options = chart::FitOptions {
@@ -138,7 +152,7 @@ fn chart_cmd(args: ChartArgs) -> Result<()> {
     io::write_bytes(&args.output, cal.as_bytes())
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(path) = &args.json {
-        let doc = report_json(&fit, &output, scale, &samples, &space, &args);
+        let doc = report_json(&fit, &output, scale, &samples, &space, &args, &corners);
         let text = serde_json::to_string_pretty(&doc)? + "\n";
         io::write_bytes(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
@@ -199,6 +213,7 @@ fn report_json(
     samples: &[PatchSample],
     space: &RgbSpace,
     args: &ChartArgs,
+    corners: &Corners,
 ) -> Value {
     let (before, after) = fit.mean_delta_e();
     let (worst, worst_de) = fit.worst();
@@ -229,7 +244,11 @@ fn report_json(
     json!({
         "space": space.name(),
         "illuminant": if args.reference.is_some() { Value::Null } else { json!(args.illuminant) },
-        "corners": args.corners,
+        "corners": [
+            corners.ul[0], corners.ul[1], corners.ur[0], corners.ur[1],
+            corners.ll[0], corners.ll[1], corners.lr[0], corners.lr[1]
+        ],
+        "corners_detected": args.corners.is_empty(),
         "curve_x": c.xa,
         "curve_y": c.ya,
         "matrix": c.matrix.0,

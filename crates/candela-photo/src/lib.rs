@@ -28,6 +28,7 @@
 pub mod align;
 pub mod calibrate;
 pub mod chart;
+pub mod chart_detect;
 pub mod error;
 pub mod exif;
 pub mod exposure;
