@@ -4,7 +4,10 @@
 #
 #   cd fuzz && cargo +nightly fuzz build        # AddressSanitizer, debug assertions
 #   fuzz/seeds.sh                               # seed corpora
-#   fuzz/campaign.sh [-n RUNS] [-k] [TARGET...] # default: every target
+#   fuzz/campaign.sh [-n RUNS] [-t SECONDS] [-k] [TARGET...] # default: every target
+#
+# -t stops each target after SECONDS of fuzzing even when it has not reached RUNS
+# (libFuzzer's -max_total_time), for a campaign with a deadline.
 #
 # -k keeps going after a finding: libFuzzer's fork mode with one child at a time, which
 # saves every crashing, hanging or out-of-memory input and goes on fuzzing (the mode for
@@ -19,10 +22,15 @@ set -uo pipefail
 fuzz=$(cd "$(dirname "$0")" && pwd)
 runs=1000000
 keep_going=()
+max_time=()
 while [ $# -gt 0 ]; do
     case $1 in
     -n)
         runs=$2
+        shift 2
+        ;;
+    -t)
+        max_time=(-max_total_time="$2")
         shift 2
         ;;
     -k)
@@ -65,7 +73,7 @@ for t in "${targets[@]}"; do
     while [ "$done_runs" -lt "$runs" ]; do
         # The exposure-list target writes each input to a file: keep it in memory.
         (cd "$scratch" && TMPDIR=$(test -d /dev/shm && echo /dev/shm || echo "$scratch") \
-            "$bin/$t" "$fuzz/corpus/$t" "${dict[@]}" "${keep_going[@]}" \
+            "$bin/$t" "$fuzz/corpus/$t" "${dict[@]}" "${keep_going[@]}" "${max_time[@]}" \
             -runs=$((runs - done_runs)) -max_len="$max_len" -timeout=10 \
             -rss_limit_mb=2048 -malloc_limit_mb=1024 \
             -print_final_stats=1 -artifact_prefix="$fuzz/artifacts/$t/") \

@@ -33,6 +33,37 @@ fn frame_headers_larger_than_their_data_are_refused() {
     }
 }
 
+/// Two 738- and 755-byte JPEGs (with an Adobe APP14 segment) on which the
+/// `decode_frame` campaign's in-process leak check reported memory still held: the JPEG
+/// decoder hands each colour component to a detached worker thread, and memory such a
+/// thread holds while it exits is not scanned by LeakSanitizer. Run on their own, 300
+/// to 1000 times, they report no leak, and without the sanitizer's quarantine resident
+/// memory stays flat. Here: each decodes or fails with a typed error, quickly, many
+/// times over.
+#[test]
+fn jpeg_worker_thread_inputs_decode_or_are_refused() {
+    use std::time::{Duration, Instant};
+    for (name, bytes) in [
+        (
+            "a.jpg",
+            &include_bytes!("fuzz_inputs/jpeg_adobe_workers_a.jpg")[..],
+        ),
+        (
+            "b.jpg",
+            &include_bytes!("fuzz_inputs/jpeg_adobe_workers_b.jpg")[..],
+        ),
+    ] {
+        let start = Instant::now();
+        for _ in 0..50 {
+            if let Err(e) = Frame::decode(Path::new(name), bytes) {
+                assert!(matches!(e, PhotoError::Image(_)), "{e}");
+                assert!(e.to_string().contains(name), "{e}");
+            }
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "{name}");
+    }
+}
+
 /// xorshift64: a fixed sequence, so failures reproduce.
 struct Rng(u64);
 
