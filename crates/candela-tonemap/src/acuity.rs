@@ -414,10 +414,11 @@ mod tests {
         assert!(worst < 1e-5, "worst relative difference {worst:e}");
     }
 
-    #[test]
-    fn row_rates_match_the_bilinear_rate() {
+    /// A black foveal image of a perspective view `horiz` × 30 degrees, its sample
+    /// directions and size.
+    fn blank_foveal(horiz: f64) -> (FovealImage, Vec<[f64; 3]>, usize, usize) {
         let v = candela_image::View {
-            horiz: 50.0,
+            horiz,
             vert: 30.0,
             ..Default::default()
         };
@@ -429,6 +430,12 @@ mod tests {
             data: vec![[0.0; 3]; w * h],
         };
         let dirs = crate::foveal::sample_directions(&p, w, h);
+        (fov, dirs, w, h)
+    }
+
+    #[test]
+    fn row_rates_match_the_bilinear_rate() {
+        let (fov, dirs, w, h) = blank_foveal(50.0);
         let la: Vec<f64> = (0..w * h).map(|i| 1e-3 * (1.0 + (i % 17) as f64)).collect();
         let map = AcuityMap::new(&fov, &la, &dirs, 640, 383);
         let (mut line, mut out) = (Vec::new(), Vec::new());
@@ -446,19 +453,7 @@ mod tests {
 
     #[test]
     fn dark_adaptation_needs_coarser_samples() {
-        let v = candela_image::View {
-            horiz: 40.0,
-            vert: 30.0,
-            ..Default::default()
-        };
-        let p = v.projection().unwrap();
-        let (w, h) = crate::foveal::foveal_size(&p);
-        let fov = FovealImage {
-            width: w,
-            height: h,
-            data: vec![[0.0; 3]; w * h],
-        };
-        let dirs = crate::foveal::sample_directions(&p, w, h);
+        let (fov, dirs, w, h) = blank_foveal(40.0);
         let bright = AcuityMap::new(&fov, &vec![100.0; w * h], &dirs, 2000, 1500);
         let dark = AcuityMap::new(&fov, &vec![0.001; w * h], &dirs, 2000, 1500);
         let (b, d) = (bright.rate_at(1000, 750), dark.rate_at(1000, 750));
