@@ -1,0 +1,1 @@
+//! Glare from fisheye pictures (seed App. A, visual comfort; App. F, glare).
