@@ -9,6 +9,7 @@ mod color;
 mod demo;
 mod demo_office;
 mod falsecolor_cmd;
+mod glare_cmd;
 mod image_cmds;
 mod interp_cmd;
 mod mgf_cmds;
@@ -68,6 +69,9 @@ enum Command {
     /// A new view from pictures with depth files, as pinterp (in-between frames, views
     /// moved a little).
     Interp(interp_cmd::InterpArgs),
+    /// Glare sources and indices (DGP, DGI, UGR, VCP, CGI) of 180-degree fisheye pictures,
+    /// as evalglare evaluates them.
+    Glare(glare_cmd::GlareArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -104,6 +108,7 @@ fn main() {
         Command::Render(args) => render_cmds::run_render(args),
         Command::Trace(args) => render_cmds::run_trace(args),
         Command::Interp(args) => interp_cmd::run(args),
+        Command::Glare(args) => glare_cmd::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");
