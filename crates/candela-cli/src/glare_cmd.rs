@@ -125,7 +125,10 @@ fn picture_view(img: &Image, path: &Path, words: &str) -> Result<View> {
     }
     let view = View::from_words(words, base)?;
     match view.kind {
-        ViewType::Parallel => bail!("{}: a parallel view has no field of view to evaluate", path.display()),
+        ViewType::Parallel => bail!(
+            "{}: a parallel view has no field of view to evaluate",
+            path.display()
+        ),
         ViewType::Angular | ViewType::Hemispherical => {}
         other => eprintln!(
             "glare: warning: {} has a -vt{} view, not a fisheye: the evaluated field of view is \
@@ -238,7 +241,13 @@ fn write_check(e: &Evaluated, opts: &GlareOptions, path: &Path) -> Result<()> {
         let data: Vec<f32> = rgb
             .data()
             .chunks_exact(c)
-            .flat_map(|p| if c >= 3 { [p[0], p[1], p[2]] } else { [p[0]; 3] })
+            .flat_map(|p| {
+                if c >= 3 {
+                    [p[0], p[1], p[2]]
+                } else {
+                    [p[0]; 3]
+                }
+            })
             .collect();
         rgb = Image::from_data(w, h, Channels::Rgb, data)?;
         rgb.colorimetry = Colorimetry::srgb();
@@ -247,7 +256,9 @@ fn write_check(e: &Evaluated, opts: &GlareOptions, path: &Path) -> Result<()> {
     let valid: Vec<bool> = (0..n).map(|k| e.geometry.is_valid(k)).collect();
     let task: Vec<bool> = match opts.task {
         Some(t) => {
-            let centre = e.geometry.direction_at(t.x.floor() + 0.5, t.y.floor() + 0.5);
+            let centre = e
+                .geometry
+                .direction_at(t.x.floor() + 0.5, t.y.floor() + 0.5);
             let c = (t.angle / 2.0).cos();
             (0..n)
                 .map(|k| {
@@ -270,7 +281,10 @@ fn check_path(args: &GlareArgs, picture: &Path) -> Option<PathBuf> {
     if args.pictures.len() == 1 {
         return Some(check.clone());
     }
-    let stem = picture.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = picture
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     Some(check.join(format!("{stem}_check.png")))
 }
 
@@ -291,7 +305,10 @@ pub fn run(args: GlareArgs) -> Result<()> {
         low_light_correction: args.low_light,
     };
     if !(args.search_angle > 0.0 && args.search_angle < std::f64::consts::PI) {
-        bail!("--search-angle {}: expected an angle in radians between 0 and pi", args.search_angle);
+        bail!(
+            "--search-angle {}: expected an angle in radians between 0 and pi",
+            args.search_angle
+        );
     }
     if let Some(dir) = args.check.as_ref().filter(|_| args.pictures.len() > 1) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -299,14 +316,19 @@ pub fn run(args: GlareArgs) -> Result<()> {
     let several = args.pictures.len() > 1;
     let bar = if several {
         let b = ProgressBar::new(args.pictures.len() as u64);
-        b.set_style(ProgressStyle::with_template("glare {bar:30} {pos}/{len} {msg}")?);
+        b.set_style(ProgressStyle::with_template(
+            "glare {bar:30} {pos}/{len} {msg}",
+        )?);
         b
     } else {
         ProgressBar::hidden()
     };
     let mut reports = Vec::new();
     if several {
-        println!("{:<40} {:>10} {:>6} {:>7} {:>7} {:>6} {:>7} {:>7}", "picture", "Ev lx", "DGP", "DGI", "UGR", "VCP", "CGI", "sources");
+        println!(
+            "{:<40} {:>10} {:>6} {:>7} {:>7} {:>6} {:>7} {:>7}",
+            "picture", "Ev lx", "DGP", "DGI", "UGR", "VCP", "CGI", "sources"
+        );
     }
     for path in &args.pictures {
         bar.set_message(path.display().to_string());
@@ -346,7 +368,8 @@ pub fn run(args: GlareArgs) -> Result<()> {
             })
             .collect();
         let text = serde_json::to_string_pretty(&doc)? + "\n";
-        io::write_bytes(json, text.as_bytes()).with_context(|| format!("cannot write {}", json.display()))?;
+        io::write_bytes(json, text.as_bytes())
+            .with_context(|| format!("cannot write {}", json.display()))?;
     }
     Ok(())
 }

@@ -32,7 +32,10 @@ fn view_option_arity(word: &str) -> Option<usize> {
 /// Moves Radiance view options of `render`, `interp` and `glare` into one `--view-words`
 /// argument.
 pub fn gather_view_options(args: Vec<String>) -> Vec<String> {
-    if !matches!(args.get(1).map(String::as_str), Some("render" | "interp" | "glare")) {
+    if !matches!(
+        args.get(1).map(String::as_str),
+        Some("render" | "interp" | "glare")
+    ) {
         return args;
     }
     let mut out = Vec::with_capacity(args.len());

@@ -48,7 +48,12 @@ mod tests {
     #[test]
     fn sources_are_coloured_and_the_rest_grey() {
         let mut d = vec![0.5f32; 9];
-        check_picture(&mut d, &[0, u32::MAX, u32::MAX], &[false, true, false], &[true, true, false]);
+        check_picture(
+            &mut d,
+            &[0, u32::MAX, u32::MAX],
+            &[false, true, false],
+            &[true, true, false],
+        );
         assert!(d[0] > d[1] && d[0] > d[2]);
         assert!(d[5] > d[3]);
         assert_eq!(&d[6..9], &[0.0, 0.0, 0.0]);

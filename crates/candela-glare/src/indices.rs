@@ -93,7 +93,11 @@ pub fn low_light_factor(ev: f64) -> f64 {
 
 /// Position index of a source (at its centroid).
 pub fn source_position_index(s: &GlareSource, field: &Field) -> f64 {
-    position_index(ViewAngles::new(s.direction, field.view_direction, field.view_up))
+    position_index(ViewAngles::new(
+        s.direction,
+        field.view_direction,
+        field.view_up,
+    ))
 }
 
 /// Daylight glare probability from the vertical illuminance and the sources.
@@ -129,14 +133,18 @@ pub fn indices(sources: &[GlareSource], field: &Field, background: Background) -
         Background::Total => ev / std::f64::consts::PI,
         Background::MeanOutsideSources => {
             if field.solid_angle > source_omega {
-                (field.solid_angle * field.mean_luminance - source_flux) / (field.solid_angle - source_omega)
+                (field.solid_angle * field.mean_luminance - source_flux)
+                    / (field.solid_angle - source_omega)
             } else {
                 field.mean_luminance
             }
         }
     };
     let la = field.mean_luminance;
-    let positions: Vec<f64> = sources.iter().map(|s| source_position_index(s, field)).collect();
+    let positions: Vec<f64> = sources
+        .iter()
+        .map(|s| source_position_index(s, field))
+        .collect();
     let weighted: f64 = sources
         .iter()
         .zip(&positions)
@@ -184,7 +192,8 @@ pub fn indices(sources: &[GlareSource], field: &Field, background: Background) -
             let sigma = crate::geometry::dot(s.direction, field.view_direction)
                 .clamp(-1.0, 1.0)
                 .acos();
-            veil += s.luminance * (sigma + 1e-11).cos() * s.solid_angle / (sigma.to_degrees() + 1e-11);
+            veil +=
+                s.luminance * (sigma + 1e-11).cos() * s.solid_angle / (sigma.to_degrees() + 1e-11);
             veil_cie += 10.0 * s.illuminance / (sigma.to_degrees().powi(2) + 1e-16);
         }
         veil *= 5.0;
@@ -249,7 +258,9 @@ mod tests {
         // 5.87e-5·2000 + 0.092 log10(1 + 4e6/2000^1.87) + 0.159
         let f = field(2000.0);
         let s = [source_ahead(20_000.0, 0.01)];
-        let want = 5.87e-5 * 2000.0 + 0.092 * (1.0 + 20_000f64.powi(2) * 0.01 / 2000f64.powf(1.87)).log10() + 0.159;
+        let want = 5.87e-5 * 2000.0
+            + 0.092 * (1.0 + 20_000f64.powi(2) * 0.01 / 2000f64.powf(1.87)).log10()
+            + 0.159;
         assert!((dgp(2000.0, &s, &f) - want).abs() < 1e-12);
     }
 

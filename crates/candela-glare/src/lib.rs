@@ -160,7 +160,11 @@ pub enum GlareError {
 }
 
 /// Mean luminance within the task cone (solid-angle weighted).
-pub fn task_luminance(geometry: &PixelGeometry, luminance: &[f64], task: &Task) -> Result<f64, GlareError> {
+pub fn task_luminance(
+    geometry: &PixelGeometry,
+    luminance: &[f64],
+    task: &Task,
+) -> Result<f64, GlareError> {
     let inside = task.x >= 0.0
         && task.y >= 0.0
         && task.x < geometry.width() as f64
@@ -168,17 +172,28 @@ pub fn task_luminance(geometry: &PixelGeometry, luminance: &[f64], task: &Task) 
     let centre = inside
         .then(|| geometry.direction_at(task.x.floor() + 0.5, task.y.floor() + 0.5))
         .flatten()
-        .ok_or(GlareError::TaskOutside { x: task.x, y: task.y })?;
+        .ok_or(GlareError::TaskOutside {
+            x: task.x,
+            y: task.y,
+        })?;
     let cos_half = (task.angle / 2.0).cos();
     let (sum, omega) = (0..luminance.len())
         .into_par_iter()
         .filter(|&k| geometry.is_valid(k) && dot(geometry.direction(k), centre) >= cos_half)
-        .map(|k| (geometry.solid_angle(k) * luminance[k], geometry.solid_angle(k)))
+        .map(|k| {
+            (
+                geometry.solid_angle(k) * luminance[k],
+                geometry.solid_angle(k),
+            )
+        })
         .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     if omega > 0.0 {
         Ok(sum / omega)
     } else {
-        Err(GlareError::TaskOutside { x: task.x, y: task.y })
+        Err(GlareError::TaskOutside {
+            x: task.x,
+            y: task.y,
+        })
     }
 }
 

@@ -120,7 +120,9 @@ mod tests {
     fn below_the_line_of_sight_uses_iwata_and_osterhaus() {
         // Straight down (τ = 180°): β = atan(tan σ · sqrt(1.3225)).
         let a = ViewAngles::new(towards(0.0, -30.0), VDIR, VUP);
-        let beta = (30f64.to_radians().tan() * 1.3225f64.sqrt()).atan().to_degrees();
+        let beta = (30f64.to_radians().tan() * 1.3225f64.sqrt())
+            .atan()
+            .to_degrees();
         let want = (6.49e-3 * beta + 21e-5 * beta * beta).exp();
         assert!((position_index(a) - want).abs() < 1e-9);
         // At the horizon to the side (τ = 90°) both models agree.

@@ -113,7 +113,16 @@ pub(crate) fn components(geometry: &PixelGeometry, member: &[bool], link_angle: 
     for &k in &members {
         let (x, y) = (k % w, k / w);
         let mut inner = true;
-        for (dx, dy) in [(-1i64, -1i64), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+        for (dx, dy) in [
+            (-1i64, -1i64),
+            (0, -1),
+            (1, -1),
+            (-1, 0),
+            (1, 0),
+            (-1, 1),
+            (0, 1),
+            (1, 1),
+        ] {
             let (nx, ny) = (x as i64 + dx, y as i64 + dy);
             if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
                 inner = false;
@@ -230,7 +239,12 @@ pub fn detect(
         .map(|k| geometry.is_valid(k) && luminance[k] > opts.threshold)
         .collect();
     let mut labels = components(geometry, &member, link);
-    let mut count = labels.iter().filter(|&&l| l != u32::MAX).map(|&l| l + 1).max().unwrap_or(0);
+    let mut count = labels
+        .iter()
+        .filter(|&&l| l != u32::MAX)
+        .map(|&l| l + 1)
+        .max()
+        .unwrap_or(0);
     let mut peak_labels = Vec::new();
     if let Some(limit) = opts.peak_limit {
         let brightest = (0..n)
@@ -240,7 +254,8 @@ pub fn detect(
         if brightest > limit {
             // Peaks of different sources never join: components of the peak pixels, then
             // split wherever the original sources differ.
-            let peak_member: Vec<bool> = (0..n).map(|k| member[k] && luminance[k] >= limit).collect();
+            let peak_member: Vec<bool> =
+                (0..n).map(|k| member[k] && luminance[k] >= limit).collect();
             let peaks = components(geometry, &peak_member, link);
             let mut renumber = std::collections::HashMap::new();
             for k in 0..n {
@@ -357,7 +372,11 @@ mod tests {
         let (s, labels) = detect(&g, &lum, &OPTS);
         assert_eq!(s.len(), 1);
         let cap = 2.0 * std::f64::consts::PI * (1.0 - r.cos());
-        assert!((s[0].solid_angle / cap - 1.0).abs() < 0.03, "{} vs {cap}", s[0].solid_angle);
+        assert!(
+            (s[0].solid_angle / cap - 1.0).abs() < 0.03,
+            "{} vs {cap}",
+            s[0].solid_angle
+        );
         assert!((s[0].luminance - 10_000.0).abs() < 1e-6);
         assert_eq!(labels.iter().filter(|&&l| l == 0).count(), s[0].pixels);
         assert!(dot(s[0].direction, towards(10.0, 5.0)) > 0.9995);
@@ -368,10 +387,24 @@ mod tests {
         let g = geometry(400);
         let r = 2f64.to_radians();
         // Gap between the rims: 8° − 4° = 4° = 0.07 rad < 0.1 rad: one source.
-        let near = picture(&g, &[(towards(0.0, 0.0), r, 5000.0), (towards(8.0, 0.0), r, 5000.0)], 10.0);
+        let near = picture(
+            &g,
+            &[
+                (towards(0.0, 0.0), r, 5000.0),
+                (towards(8.0, 0.0), r, 5000.0),
+            ],
+            10.0,
+        );
         assert_eq!(detect(&g, &near, &OPTS).0.len(), 1);
         // Gap 12° − 4° = 8° = 0.14 rad > 0.1 rad: two sources.
-        let far = picture(&g, &[(towards(0.0, 0.0), r, 5000.0), (towards(12.0, 0.0), r, 5000.0)], 10.0);
+        let far = picture(
+            &g,
+            &[
+                (towards(0.0, 0.0), r, 5000.0),
+                (towards(12.0, 0.0), r, 5000.0),
+            ],
+            10.0,
+        );
         assert_eq!(detect(&g, &far, &OPTS).0.len(), 2);
     }
 
@@ -392,7 +425,14 @@ mod tests {
         assert!(sun.min_luminance >= 50_000.0);
         let window = s.iter().find(|s| !s.peak).unwrap();
         assert!(window.max_luminance < 50_000.0);
-        let (s, _) = detect(&g, &lum, &DetectionOptions { peak_limit: None, ..OPTS });
+        let (s, _) = detect(
+            &g,
+            &lum,
+            &DetectionOptions {
+                peak_limit: None,
+                ..OPTS
+            },
+        );
         assert_eq!(s.len(), 1);
     }
 }
