@@ -4,6 +4,7 @@
 //! views.
 
 pub mod bvh;
+pub mod coefficients;
 pub mod colour;
 pub mod denoise;
 pub mod depth;
@@ -26,6 +27,7 @@ pub mod sky_setup;
 pub mod spectral;
 pub mod surface;
 pub mod triangulate;
+pub mod workplane;
 
 pub use error::{RenderError, Result};
 pub use integrator::Settings;
