@@ -6,6 +6,8 @@
 mod calibrate_cmds;
 mod chart;
 mod color;
+mod daylight_cmd;
+mod daylight_plan;
 mod demo;
 mod demo_office;
 mod falsecolor_cmd;
@@ -72,6 +74,9 @@ enum Command {
     /// Glare sources and indices (DGP, DGI, UGR, VCP, CGI) of 180-degree fisheye pictures,
     /// as evalglare evaluates them.
     Glare(glare_cmd::GlareArgs),
+    /// Annual daylight of a scene from a weather file (daylight coefficients, as
+    /// Radiance's two-phase method): hourly illuminance, DA, sDA, ASE, UDI, daylight factor.
+    Daylight(daylight_cmd::DaylightArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -109,6 +114,7 @@ fn main() {
         Command::Trace(args) => render_cmds::run_trace(args),
         Command::Interp(args) => interp_cmd::run(args),
         Command::Glare(args) => glare_cmd::run(args),
+        Command::Daylight(args) => daylight_cmd::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

@@ -34,7 +34,10 @@ pub enum GridError {
 /// The most points a grid may have.
 pub const MAX_POINTS: usize = 1_000_000;
 
-fn inside(p: (f64, f64), t: &[(f64, f64); 3]) -> bool {
+/// A floor triangle seen from above.
+type Outline = [(f64, f64); 3];
+
+fn inside(p: (f64, f64), t: &Outline) -> bool {
     let side = |a: (f64, f64), b: (f64, f64)| (b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0);
     let (d0, d1, d2) = (side(t[0], t[1]), side(t[1], t[2]), side(t[2], t[0]));
     let neg = d0 < 0.0 || d1 < 0.0 || d2 < 0.0;
@@ -69,7 +72,7 @@ pub fn workplane_grid(
             names.join(", "),
         ));
     }
-    let mut floor: Vec<([(f64, f64); 3], [f64; 3])> = Vec::new();
+    let mut floor: Vec<(Outline, [f64; 3])> = Vec::new();
     for t in scene.triangles.iter().filter(|t| ids.contains(&t.material)) {
         let p = t.p.map(|v| v.to_f64());
         let e1 = [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]];
