@@ -25,3 +25,22 @@ img[h // 2:, : w // 2] *= rng.uniform(0.5, 2, (h // 2, w // 2, 1)).astype(np.flo
 img.astype("<f4").tofile(sys.argv[1])
 PY
 }
+
+# bench_env: the preamble of the scripts that time candela against Radiance: builds
+# candela unless CANDELA_BIN names one, creates the conformance venv if missing, puts the
+# pyradiance binaries on PATH (with RAYPATH), and sets PY, CANDELA and CONF.
+bench_env() {
+    if [ -z "${CANDELA_BIN:-}" ]; then
+        cargo build --release -q -p candela-cli --bin candela
+    fi
+    if [ ! -x .venv/bin/python ]; then
+        python3 -m venv .venv
+        .venv/bin/python -m pip install -q -r conformance/requirements.txt
+    fi
+    PY=$PWD/.venv/bin/python
+    local rad
+    rad=$("$PY" -c 'import pyradiance,os;print(os.path.dirname(pyradiance.__file__))')/bin
+    export PATH="$rad:$PATH" RAYPATH="$rad/../lib"
+    CANDELA=${CANDELA_BIN:-${CARGO_TARGET_DIR:-$PWD/target}/release/candela}
+    CONF=$PWD/conformance
+}

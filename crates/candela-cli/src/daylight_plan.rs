@@ -64,8 +64,10 @@ pub fn write_plan(path: &Path, sensors: &[Sensor], layer: &PlanLayer) -> Result<
         .collect();
     gaps.sort_by(f64::total_cmp);
     let spacing = gaps.first().copied().unwrap_or(1.0);
-    let cell =
-        (600.0 / ((x1 - x0) / spacing + 1.0).max((y1 - y0) / spacing + 1.0)).clamp(4.0, CELL_MAX);
+    // Whole pixels per cell, so that neighbouring cells meet without gaps.
+    let cell = (600.0 / ((x1 - x0) / spacing + 1.0).max((y1 - y0) / spacing + 1.0))
+        .clamp(4.0, CELL_MAX)
+        .floor();
     let cols = ((x1 - x0) / spacing).round() as u32 + 1;
     let rows = ((y1 - y0) / spacing).round() as u32 + 1;
     let (w, h) = (

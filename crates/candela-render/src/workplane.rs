@@ -108,8 +108,10 @@ pub fn workplane_grid(
             y1 = y1.max(y);
         }
     }
-    let nx = ((x1 - x0) / spacing).floor().max(0.0) as usize + 1;
-    let ny = ((y1 - y0) / spacing).floor().max(0.0) as usize + 1;
+    // Cell centres: as many whole cells as fit, the grid centred, so no point lies on the
+    // floor's edge (in a wall).
+    let nx = ((x1 - x0) / spacing).floor().max(1.0) as usize;
+    let ny = ((y1 - y0) / spacing).floor().max(1.0) as usize;
     if nx.saturating_mul(ny) > MAX_POINTS {
         return Err(GridError::TooMany(
             spacing,
@@ -166,8 +168,9 @@ mod tests {
     #[test]
     fn grid_covers_the_floor_at_the_working_height() {
         let g = workplane_grid(&room(), "floor", 0.5, 0.75).unwrap();
-        // 3 m x 4 m at 0.5 m: 7 x 9 centred points.
-        assert_eq!(g.len(), 63);
+        // 3 m x 4 m at 0.5 m: 6 x 8 cell centres, from 0.25 m to 2.75 m and 3.75 m.
+        assert_eq!(g.len(), 48);
+        assert!(g.iter().all(|s| s.p.x >= 0.249 && s.p.x <= 2.751 && s.p.y >= 0.249 && s.p.y <= 3.751));
         assert!(g
             .iter()
             .all(|s| (s.p.z - 0.75).abs() < 1e-6 && s.d.z == 1.0));
