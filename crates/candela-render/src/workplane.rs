@@ -170,7 +170,9 @@ mod tests {
         let g = workplane_grid(&room(), "floor", 0.5, 0.75).unwrap();
         // 3 m x 4 m at 0.5 m: 6 x 8 cell centres, from 0.25 m to 2.75 m and 3.75 m.
         assert_eq!(g.len(), 48);
-        assert!(g.iter().all(|s| s.p.x >= 0.249 && s.p.x <= 2.751 && s.p.y >= 0.249 && s.p.y <= 3.751));
+        assert!(g
+            .iter()
+            .all(|s| s.p.x >= 0.249 && s.p.x <= 2.751 && s.p.y >= 0.249 && s.p.y <= 3.751));
         assert!(g
             .iter()
             .all(|s| (s.p.z - 0.75).abs() < 1e-6 && s.d.z == 1.0));
