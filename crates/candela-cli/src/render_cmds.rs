@@ -105,6 +105,18 @@ pub struct SceneArgs {
     /// Ground reflectance for the sky's ground glow.
     #[arg(long, default_value_t = 0.2)]
     pub ground_reflectance: f64,
+    /// Light the scene with an environment map instead of a sky: a 2:1
+    /// latitude-longitude HDR picture of radiance (x east, y north, z up; the top row the
+    /// zenith, the left edge north, the middle south; as `candela probe` writes them),
+    /// seen in the background and sampled by luminance.
+    #[arg(long, value_name = "MAP", conflicts_with = "sky")]
+    pub env: Option<PathBuf>,
+    /// Turn the environment map about +z, degrees counter-clockwise seen from above.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub env_rotate: f64,
+    /// Multiply the environment map's radiance (for maps not in absolute units).
+    #[arg(long, default_value_t = 1.0)]
+    pub env_scale: f64,
     /// Rendering space every spectrum is prefiltered into (seed App. C): auto, sharp,
     /// srgb or xyz. `auto` predicts, from the scene's own reflectance and emitter
     /// spectra, how far each space's per-channel products fall from the spectral
@@ -155,6 +167,69 @@ pub struct SceneArgs {
     pub seed: u32,
 }
 
+/// Reads a latitude-longitude map as radiance in the scene's rendering space: the
+/// picture's colours to linear sRGB, its photometric scale and exposure to Radiance
+/// units (cd/m² / 179), times `scale`.
+pub fn load_environment_map(
+    path: &Path,
+    scene: &Scene,
+    rotate_deg: f64,
+    scale: f64,
+) -> Result<candela_render::envmap::EnvMap> {
+    use anyhow::Context;
+    if !(scale.is_finite() && scale > 0.0) {
+        bail!("--env-scale {scale}: expected a positive number");
+    }
+    if !rotate_deg.is_finite() {
+        bail!("--env-rotate {rotate_deg}: expected a number of degrees");
+    }
+    let mut img = candela_image::io::read(path)?.image;
+    let c = img.channels().count();
+    if let Some(k) = img.data().iter().position(|v| !v.is_finite() || *v < 0.0) {
+        let px = k / c;
+        bail!(
+            "{}: pixel {},{} holds {}: an environment map's radiance must be finite and not negative",
+            path.display(),
+            px % img.width() as usize,
+            px / img.width() as usize,
+            img.data()[k]
+        );
+    }
+    if img.channels() == candela_image::Channels::Y {
+        let (w, h) = (img.width(), img.height());
+        let data: Vec<f32> = img.data().iter().flat_map(|&v| [v; 3]).collect();
+        let scale = (img.photometric_scale, img.exposure);
+        img = Image::from_data(w, h, candela_image::Channels::Rgb, data)?;
+        (img.photometric_scale, img.exposure) = scale;
+    } else {
+        img.convert_colorimetry(Colorimetry::srgb())
+            .with_context(|| format!("{}: cannot convert its colours to sRGB", path.display()))?;
+    }
+    let k = (img.cd_per_unit() / candela_image::image::RADIANCE_SCALE * scale) as f32;
+    let m = scene.output_to_render();
+    let c = img.channels().count();
+    let texels: Vec<candela_render::math::V3> = img
+        .data()
+        .chunks_exact(c)
+        .map(|p| {
+            let v = [p[0] * k, p[1] * k, p[2] * k];
+            candela_render::math::v3(
+                m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+                m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+                m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2],
+            )
+            .max(candela_render::math::V3::ZERO)
+        })
+        .collect();
+    candela_render::envmap::EnvMap::new(
+        img.width() as usize,
+        img.height() as usize,
+        texels,
+        rotate_deg,
+    )
+    .with_context(|| format!("{}", path.display()))
+}
+
 /// Loads the scene of `a` with embedded files, adds the sky, builds the BVH.
 pub fn load_scene(
     a: &SceneArgs,
@@ -174,7 +249,7 @@ pub fn load_scene_bands(
     let colour = ColourChoice {
         space: a.space.clone(),
         illuminant: a.illuminant.clone(),
-        daylight: a.sky.is_some(),
+        daylight: a.sky.is_some() || a.env.is_some(),
         bands,
     };
     let opts = LoadOptions {
@@ -189,6 +264,10 @@ pub fn load_scene_bands(
     };
     if let Some(kind) = &a.sky {
         scene.set_sky(make_sky(a, kind)?);
+    }
+    if let Some(path) = &a.env {
+        let map = load_environment_map(path, &scene, a.env_rotate, a.env_scale)?;
+        scene.set_environment_map(map);
     }
     if let Some(e) = a.medium {
         scene.medium = Some(

@@ -289,6 +289,26 @@ impl ColourSetup {
         ]
     }
 
+    /// The inverse of the output matrix: linear sRGB (D65) to the rendering space.
+    pub fn output_to_render(&self) -> [[f32; 3]; 3] {
+        let m = self.to_output.map(|r| r.map(|v| v as f64));
+        let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        let inv = |r: usize, c: usize| {
+            let (r1, r2) = ((c + 1) % 3, (c + 2) % 3);
+            let (c1, c2) = ((r + 1) % 3, (r + 2) % 3);
+            (m[r1][c1] * m[r2][c2] - m[r1][c2] * m[r2][c1]) / det
+        };
+        let mut out = [[0f32; 3]; 3];
+        for (r, row) in out.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = inv(r, c) as f32;
+            }
+        }
+        out
+    }
+
     /// Luminance (CIE Y, in units of 179 cd/m^2) of a rendered value.
     #[inline]
     pub fn luminance(&self, c: [f32; 3]) -> f32 {

@@ -9,6 +9,7 @@ pub mod colour;
 pub mod denoise;
 pub mod depth;
 pub mod emitter_shape;
+pub mod envmap;
 pub mod error;
 pub mod geometry;
 pub mod instance;

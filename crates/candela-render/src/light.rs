@@ -129,13 +129,16 @@ impl Sun {
     }
 }
 
-/// Sky (with ground glow below the horizon) and sun.
+/// Sky (with ground glow below the horizon) and sun, or an environment map.
 #[derive(Debug, Clone)]
 pub struct Environment {
     pub sky: SkyModel,
     /// Rendering-space colour of one Radiance unit of sky radiance.
     pub colour: V3,
     pub sun: Option<Sun>,
+    /// An environment map that replaces the sky's radiance (`sky` then only names the
+    /// model for reports).
+    pub map: Option<crate::envmap::EnvMap>,
     table: DirectionTable,
 }
 
@@ -153,12 +156,36 @@ impl Environment {
             sky,
             colour: sky_colour,
             sun,
+            map: None,
             table,
         }
     }
+
+    /// An environment of a radiance map alone (no sun disc: a sun in the map is part of
+    /// the map), sampled in proportion to `luminance` of its radiance on a grid as fine as
+    /// the map (at most 1024 rows).
+    pub fn from_map(
+        map: crate::envmap::EnvMap,
+        luminance: impl Fn(V3) -> f32,
+        placeholder: SkyModel,
+    ) -> Environment {
+        let nt = map.height().min(1024);
+        let table = DirectionTable::new(nt, 2 * nt, |d| luminance(map.radiance(d)));
+        Environment {
+            sky: placeholder,
+            colour: V3::ONE,
+            sun: None,
+            map: Some(map),
+            table,
+        }
+    }
+
     /// Sky radiance (no sun) towards `d`.
     pub fn sky_radiance(&self, d: V3) -> V3 {
-        self.colour * self.sky.radiance(d.to_f64()) as f32
+        match &self.map {
+            Some(m) => m.radiance(d),
+            None => self.colour * self.sky.radiance(d.to_f64()) as f32,
+        }
     }
     /// Samples a sky direction with its density.
     pub fn sample_sky(&self, u: f32, v: f32) -> (V3, f32) {

@@ -636,6 +636,31 @@ impl Scene {
 impl Scene {
     /// Adds a sky (and its sun) as the environment, in the scene's colours: both
     /// daylight components take the D65 spectrum.
+    /// Makes a latitude-longitude radiance map the environment (seen in the background,
+    /// sampled for light in proportion to its luminance and through the windows). The
+    /// map's texels must already be in the rendering space ([`Scene::output_to_render`]).
+    pub fn set_environment_map(&mut self, map: crate::envmap::EnvMap) {
+        let colour = self.colour.clone();
+        let luminance = move |c: V3| match &colour {
+            Some(s) => s.luminance([c.x, c.y, c.z]).max(0.0),
+            None => c.average().max(0.0),
+        };
+        self.environment = Some(Environment::from_map(
+            map,
+            luminance,
+            crate::coefficients::uniform_environment(),
+        ));
+    }
+
+    /// The matrix taking linear sRGB (the output space) to the rendering space, for
+    /// colours given in the output's terms, such as an environment map's.
+    pub fn output_to_render(&self) -> [[f32; 3]; 3] {
+        match &self.colour {
+            Some(c) => c.output_to_render(),
+            None => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        }
+    }
+
     pub fn set_sky(&mut self, sky: crate::light::SkyModel) {
         let d65 = candela_color::illuminant::by_name("D65").expect("D65 is tabulated");
         let c = self
