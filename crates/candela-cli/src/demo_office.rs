@@ -60,6 +60,7 @@ fn scene_args() -> SceneArgs {
         env: None,
         env_rotate: 0.0,
         env_scale: 1.0,
+        no_sun_extract: false,
         space: "sharp".into(),
         illuminant: None,
         nqcdivs: 5,

@@ -117,6 +117,9 @@ pub struct SceneArgs {
     /// Multiply the environment map's radiance (for maps not in absolute units).
     #[arg(long, default_value_t = 1.0)]
     pub env_scale: f64,
+    /// Keep the sun in the environment map's pixels instead of making it a disc source.
+    #[arg(long)]
+    pub no_sun_extract: bool,
     /// Rendering space every spectrum is prefiltered into (seed App. C): auto, sharp,
     /// srgb or xyz. `auto` predicts, from the scene's own reflectance and emitter
     /// spectra, how far each space's per-channel products fall from the spectral
@@ -267,7 +270,17 @@ pub fn load_scene_bands(
     }
     if let Some(path) = &a.env {
         let map = load_environment_map(path, &scene, a.env_rotate, a.env_scale)?;
-        scene.set_environment_map(map);
+        if let Some(sun) = scene.set_environment_map(map, !a.no_sun_extract) {
+            let d = sun.direction;
+            eprintln!(
+                "candela: {}: sun taken out of the map as a disc source: {} pixels, {:.2e} sr, altitude {:.1} deg, azimuth {:.1} deg east of north (--no-sun-extract keeps it in the map)",
+                path.display(),
+                sun.texels,
+                sun.solid_angle,
+                d.z.clamp(-1.0, 1.0).asin().to_degrees(),
+                d.x.atan2(d.y).to_degrees().rem_euclid(360.0)
+            );
+        }
     }
     if let Some(e) = a.medium {
         scene.medium = Some(

@@ -308,6 +308,69 @@ pub struct SkyArgs {
     /// the sky radiance (W/sr/m², Radiance units) for each.
     #[arg(long)]
     eval: bool,
+    /// Write the sky (with its ground, and the sun's flux in the texels it covers) as a
+    /// latitude-longitude environment map for `render --env` (candela's convention:
+    /// azimuth from north towards east across the picture, the top row the zenith).
+    #[arg(long, value_name = "FILE")]
+    map: Option<std::path::PathBuf>,
+    /// Height of the --map picture in pixels (its width is twice that).
+    #[arg(long, default_value_t = 256)]
+    map_height: u32,
+}
+
+/// The sky as a latitude-longitude map of `height` rows: each texel the sky's mean
+/// radiance over it (4 x 4 points), plus the sun's flux spread over the texel holding
+/// the sun's centre, so that the map's irradiance keeps the sun's.
+fn write_sky_map(
+    path: &std::path::Path,
+    height: u32,
+    radiance: impl Fn([f64; 3]) -> f64 + Sync,
+    sun: Option<([f64; 3], f64, f64)>,
+) -> Result<()> {
+    use candela_image::{io, Channels, Colorimetry, Image};
+    use rayon::prelude::*;
+    use std::f64::consts::PI;
+    if !(2..=16384).contains(&height) {
+        anyhow::bail!("--map-height {height}: expected 2 to 16384");
+    }
+    let (w, h) = (2 * height as usize, height as usize);
+    let mut lum: Vec<f64> = (0..w * h)
+        .into_par_iter()
+        .map(|k| {
+            let (i, j) = (k % w, k / w);
+            let mut sum = 0.0;
+            for a in 0..4 {
+                let th = PI * (j as f64 + (a as f64 + 0.5) / 4.0) / h as f64;
+                for b in 0..4 {
+                    let ph = 2.0 * PI * (i as f64 + (b as f64 + 0.5) / 4.0) / w as f64;
+                    sum += radiance([th.sin() * ph.sin(), th.sin() * ph.cos(), th.cos()]);
+                }
+            }
+            sum / 16.0
+        })
+        .collect();
+    if let Some((d, radiance, solid_angle)) = sun {
+        let th = d[2].clamp(-1.0, 1.0).acos();
+        let ph = d[0].atan2(d[1]).rem_euclid(2.0 * PI);
+        let j = ((th / PI * h as f64) as usize).min(h - 1);
+        let i = ((ph / (2.0 * PI) * w as f64) as usize).min(w - 1);
+        let t0 = PI * j as f64 / h as f64;
+        let t1 = PI * (j + 1) as f64 / h as f64;
+        let texel = (t0.cos() - t1.cos()) * 2.0 * PI / w as f64;
+        lum[j * w + i] += radiance * solid_angle / texel;
+    }
+    let data: Vec<f32> = lum.iter().flat_map(|&v| [v as f32; 3]).collect();
+    let mut img = Image::from_data(w as u32, h as u32, Channels::Rgb, data)?;
+    img.colorimetry = Colorimetry::radiance();
+    img.header.push("candela sky --map: latitude-longitude, azimuth from north towards east, top row the zenith".into());
+    io::write(path, &img, &io::WriteSpec::for_path(path, None, None)?)?;
+    eprintln!(
+        "wrote {} ({} x {} latitude-longitude map)",
+        path.display(),
+        w,
+        h
+    );
+    Ok(())
 }
 
 pub(crate) fn parse_date(s: &str) -> Result<(i32, u32, u32)> {
@@ -407,6 +470,13 @@ fn run_perez(a: SkyArgs, (y, m, d): (i32, u32, u32), hour: f64) -> Result<()> {
     let integral = sky.horizontal_illuminance(200);
     if a.eval {
         return eval_directions(|d| sky.radiance(d));
+    }
+    if let Some(path) = &a.map {
+        let sun = sky.solar_radiance.map(|r| {
+            let half = (0.5 * sky.sun_diameter).to_radians();
+            (sky.sun, r, 2.0 * std::f64::consts::PI * (1.0 - half.cos()))
+        });
+        return write_sky_map(path, a.map_height, |d| sky.radiance(d), sun);
     }
     if let Some(why) = sky.dark {
         eprintln!("candela sky: warning: {why}; the sky is dark (gendaylit's error sky)");
@@ -530,6 +600,12 @@ pub fn run_sky(a: SkyArgs) -> Result<()> {
     let sky = Sky::gensky(kind, &sun, a.turbidity, a.ground_reflectance);
     if a.eval {
         return eval_directions(|d| sky.radiance(d));
+    }
+    if let Some(path) = &a.map {
+        // gensky's solar disc is 0.5 degrees across.
+        let disc = 2.0 * std::f64::consts::PI * (1.0 - 0.25f64.to_radians().cos());
+        let sun = sky.solar_radiance.map(|r| (sky.sun, r, disc));
+        return write_sky_map(path, a.map_height, |d| sky.radiance(d), sun);
     }
     if a.json {
         let v = serde_json::json!({

@@ -120,6 +120,123 @@ impl EnvMap {
     }
 }
 
+/// A sun taken out of a map: a distant disc of uniform radiance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExtractedSun {
+    /// Unit direction of the disc's centre.
+    pub direction: V3,
+    /// Solid angle of the disc, sr (that of the texels it came from).
+    pub solid_angle: f32,
+    /// Radiance of the disc (rendering-space RGB, Radiance units).
+    pub radiance: V3,
+    /// Texels taken out.
+    pub texels: usize,
+}
+
+impl EnvMap {
+    /// Solid angle of a texel of row `j`.
+    pub fn texel_solid_angle(&self, j: usize) -> f32 {
+        let t0 = std::f32::consts::PI * j as f32 / self.height as f32;
+        let t1 = std::f32::consts::PI * (j + 1) as f32 / self.height as f32;
+        (t0.cos() - t1.cos()) * 2.0 * std::f32::consts::PI / self.width as f32
+    }
+
+    /// Takes the sun out of the map, as Radiance's mksource makes a distant source of a
+    /// map's brightest region, so that sunlit scenes converge without fireflies: the
+    /// connected texels around the brightest one that are brighter than both a tenth of it
+    /// and 50 times the map's median become a disc of the same solid angle and the same
+    /// flux above the ring of texels around them, whose mean colour fills them in. Nothing
+    /// is taken when the region is not compact (over 0.01 sr, about a 6.5° cap: a bright
+    /// sky, not a sun) or not much brighter than the rest. `luminance` weighs colours.
+    pub fn extract_sun(&mut self, luminance: impl Fn(V3) -> f32) -> Option<ExtractedSun> {
+        let (w, h) = (self.width, self.height);
+        let lum: Vec<f32> = self.texels.iter().map(|&t| luminance(t)).collect();
+        let (peak_at, peak) =
+            lum.iter().enumerate().fold(
+                (0, 0.0f32),
+                |best, (k, &l)| if l > best.1 { (k, l) } else { best },
+            );
+        let mut sorted = lum.clone();
+        sorted.sort_by(f32::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        let threshold = (0.1 * peak).max(50.0 * median);
+        if !(peak > threshold) {
+            return None;
+        }
+        // Flood fill from the peak (4-neighbours, wrapping in azimuth).
+        let mut inside = vec![false; w * h];
+        let mut stack = vec![peak_at];
+        inside[peak_at] = true;
+        let mut region = Vec::new();
+        let mut omega = 0.0f32;
+        while let Some(k) = stack.pop() {
+            region.push(k);
+            omega += self.texel_solid_angle(k / w);
+            if omega > 0.01 {
+                return None;
+            }
+            let (i, j) = (k % w, k / w);
+            let mut next = vec![(i + 1) % w + j * w, (i + w - 1) % w + j * w];
+            if j > 0 {
+                next.push(k - w);
+            }
+            if j + 1 < h {
+                next.push(k + w);
+            }
+            for n in next {
+                if !inside[n] && lum[n] > threshold {
+                    inside[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+        // The ring of texels around the region: their mean colour fills it in.
+        let mut ring = V3::ZERO;
+        let mut ring_n = 0usize;
+        for &k in &region {
+            let (i, j) = (k % w, k / w);
+            let mut around = vec![(i + 1) % w + j * w, (i + w - 1) % w + j * w];
+            if j > 0 {
+                around.push(k - w);
+            }
+            if j + 1 < h {
+                around.push(k + w);
+            }
+            for n in around {
+                if !inside[n] {
+                    ring = ring + self.texels[n];
+                    ring_n += 1;
+                }
+            }
+        }
+        let fill = if ring_n > 0 {
+            ring / ring_n as f32
+        } else {
+            V3::ZERO
+        };
+        let mut flux = V3::ZERO;
+        let mut centre = V3::ZERO;
+        for &k in &region {
+            let om = self.texel_solid_angle(k / w);
+            let excess = (self.texels[k] - fill).max(V3::ZERO);
+            flux = flux + excess * om;
+            centre = centre + self.texel_direction(k % w, k / w) * (luminance(excess) * om);
+            self.texels[k] = fill;
+        }
+        let direction = if centre.length() > 0.0 {
+            centre.normalized()
+        } else {
+            self.texel_direction(peak_at % w, peak_at / w)
+        };
+        Some(ExtractedSun {
+            direction,
+            solid_angle: omega,
+            radiance: flux / omega,
+            texels: region.len(),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,6 +275,196 @@ mod tests {
         // Rotated by 90° counter-clockwise, what was east now shows in the north.
         let r = EnvMap::new(16, 8, gradient(16, 8), 90.0).unwrap();
         assert!((r.radiance(v3(0.0, 1.0, 0.0)).x - 3.5).abs() < 1e-3);
+    }
+
+    /// A sky of `sky` radiance with a sun of `sun` radiance and radius `r` (radians)
+    /// towards `dir`.
+    fn sunlit(w: usize, h: usize, dir: V3, r: f32, sky: f32, sun: f32) -> EnvMap {
+        let probe = EnvMap::new(w, h, vec![V3::ZERO; w * h], 0.0).unwrap();
+        let texels = (0..w * h)
+            .map(|k| {
+                let d = probe.texel_direction(k % w, k / w);
+                let base = sky * (0.5 + 0.5 * d.z.max(0.0));
+                V3::splat(if d.dot(dir) > r.cos() { sun } else { base })
+            })
+            .collect();
+        EnvMap::new(w, h, texels, 0.0).unwrap()
+    }
+
+    /// Irradiance on a plane facing `n`: the map's quadrature plus a disc sun.
+    fn irradiance(m: &EnvMap, sun: Option<ExtractedSun>, n: V3) -> f32 {
+        let mut e = 0.0f64;
+        for j in 0..m.height() {
+            let om = m.texel_solid_angle(j) as f64;
+            for i in 0..m.width() {
+                let d = m.texel_direction(i, j);
+                e += (m.texels[j * m.width() + i].y * d.dot(n).max(0.0)) as f64 * om;
+            }
+        }
+        if let Some(s) = sun {
+            e += (s.radiance.y * s.solid_angle * s.direction.dot(n).max(0.0)) as f64;
+        }
+        e as f32
+    }
+
+    #[test]
+    fn sun_extraction_keeps_the_irradiance() {
+        let dir = v3(0.3, -0.6, 0.74).normalized();
+        let before = sunlit(1024, 512, dir, 0.03, 1.0, 5000.0);
+        let mut after = before.clone();
+        let sun = after.extract_sun(|c| c.y).expect("a sun to extract");
+        assert!(sun.direction.dot(dir) > 0.9999, "{:?}", sun.direction);
+        assert!(after.texels.iter().all(|t| t.y < 10.0));
+        for n in [
+            v3(0.0, 0.0, 1.0),
+            v3(0.0, -1.0, 0.0),
+            v3(1.0, 0.0, 0.0),
+            dir,
+        ] {
+            let (a, b) = (
+                irradiance(&before, None, n),
+                irradiance(&after, Some(sun), n),
+            );
+            assert!((a / b - 1.0).abs() < 0.005, "{n:?}: {a} vs {b}");
+        }
+    }
+
+    fn environment(m: EnvMap) -> crate::light::Environment {
+        crate::light::Environment::from_map(
+            m,
+            None,
+            |c| c.y,
+            crate::coefficients::uniform_environment(),
+        )
+    }
+
+    #[test]
+    fn the_sampling_density_integrates_to_one_and_matches_its_samples() {
+        let dir = v3(0.3, -0.6, 0.74).normalized();
+        let env = environment(sunlit(256, 128, dir, 0.05, 1.0, 500.0));
+        // ∫ pdf dω over a grid four times finer than the density's own 128 x 256 cells.
+        let (nt, np) = (512usize, 1024usize);
+        let mut total = 0.0f64;
+        for i in 0..nt {
+            let t0 = std::f64::consts::PI * i as f64 / nt as f64;
+            let t1 = std::f64::consts::PI * (i + 1) as f64 / nt as f64;
+            let tc = 0.5 * (t0 + t1);
+            let om = (t0.cos() - t1.cos()) * 2.0 * std::f64::consts::PI / np as f64;
+            for j in 0..np {
+                let ph = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
+                let d = v3(
+                    (tc.sin() * ph.cos()) as f32,
+                    (tc.sin() * ph.sin()) as f32,
+                    tc.cos() as f32,
+                );
+                total += env.sky_pdf(d) as f64 * om;
+            }
+        }
+        assert!((total - 1.0).abs() < 1e-3, "{total}");
+        // Chi-square of 200,000 samples in 16 x 32 cells against the density's cell masses.
+        let (bt, bp) = (16usize, 32usize);
+        let mut counts = vec![0f64; bt * bp];
+        let n = 200_000;
+        let mut s = 12345u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32) / (1u64 << 24) as f32
+        };
+        for _ in 0..n {
+            let (d, pdf) = env.sample_sky(next(), next());
+            assert!(
+                (pdf / env.sky_pdf(d) - 1.0).abs() < 1e-3,
+                "{d:?} {pdf} {}",
+                env.sky_pdf(d)
+            );
+            let t = d.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
+            let p = d.y.atan2(d.x).rem_euclid(2.0 * std::f32::consts::PI)
+                / (2.0 * std::f32::consts::PI);
+            let k = ((t * bt as f32) as usize).min(bt - 1) * bp
+                + ((p * bp as f32) as usize).min(bp - 1);
+            counts[k] += 1.0;
+        }
+        let mut expected = vec![0f64; bt * bp];
+        for i in 0..nt {
+            let t0 = std::f64::consts::PI * i as f64 / nt as f64;
+            let t1 = std::f64::consts::PI * (i + 1) as f64 / nt as f64;
+            let tc = 0.5 * (t0 + t1);
+            let om = (t0.cos() - t1.cos()) * 2.0 * std::f64::consts::PI / np as f64;
+            for j in 0..np {
+                let ph = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
+                let d = v3(
+                    (tc.sin() * ph.cos()) as f32,
+                    (tc.sin() * ph.sin()) as f32,
+                    tc.cos() as f32,
+                );
+                let k = (i * bt / nt) * bp + j * bp / np;
+                expected[k] += env.sky_pdf(d) as f64 * om * n as f64;
+            }
+        }
+        let (chi2, dof) = counts
+            .iter()
+            .zip(&expected)
+            .filter(|(_, e)| **e > 5.0)
+            .fold((0.0, 0usize), |(c, k), (o, e)| {
+                (c + (o - e) * (o - e) / e, k + 1)
+            });
+        // Far beyond the 99.9th percentile of χ² with ~500 degrees of freedom would be
+        // about dof + 4.3 sqrt(2 dof); allow a little for the grid quadrature.
+        let limit = dof as f64 + 6.0 * (2.0 * dof as f64).sqrt();
+        assert!(chi2 < limit, "chi2 {chi2} over {dof} cells (limit {limit})");
+    }
+
+    #[test]
+    fn importance_sampling_beats_cosine_sampling_under_a_sunlit_probe() {
+        let dir = v3(0.3, -0.6, 0.74).normalized();
+        let map = sunlit(256, 128, dir, 0.02, 1.0, 20_000.0);
+        let env = environment(map.clone());
+        let n = v3(0.0, 0.0, 1.0);
+        let mut s = 99u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) as f32) / (1u64 << 24) as f32
+        };
+        let (mut a, mut a2, mut c, mut c2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let k = 20_000;
+        for _ in 0..k {
+            let (d, pdf) = env.sample_sky(next(), next());
+            let e = if pdf > 0.0 {
+                (map.radiance(d).y * d.dot(n).max(0.0) / pdf) as f64
+            } else {
+                0.0
+            };
+            a += e;
+            a2 += e * e;
+            let w = crate::material::cosine_hemisphere(next(), next());
+            let e = (std::f32::consts::PI * map.radiance(w).y) as f64;
+            c += e;
+            c2 += e * e;
+        }
+        let var = |s: f64, s2: f64| s2 / k as f64 - (s / k as f64).powi(2);
+        let (vi, vc) = (var(a, a2), var(c, c2));
+        // The importance-sampled mean is right (cosine sampling meets the sun too rarely to
+        // say as much with these samples).
+        let truth = irradiance(&map, None, n) as f64;
+        assert!(
+            (a / k as f64 / truth - 1.0).abs() < 0.02,
+            "{} vs {truth}",
+            a / k as f64
+        );
+        assert!(vc > 5.0 * vi, "variance: importance {vi}, cosine {vc}");
+    }
+
+    #[test]
+    fn no_sun_no_extraction() {
+        let mut overcast = sunlit(64, 32, v3(0.0, 0.0, 1.0), 0.0, 1.0, 1.0);
+        assert!(overcast.extract_sun(|c| c.y).is_none());
+        // A bright region too large to be a sun (a 20° cap) stays in the map.
+        let mut wide = sunlit(256, 128, v3(0.0, -1.0, 0.3).normalized(), 0.35, 1.0, 5000.0);
+        assert!(wide.extract_sun(|c| c.y).is_none());
     }
 
     #[test]

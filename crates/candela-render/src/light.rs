@@ -161,20 +161,27 @@ impl Environment {
         }
     }
 
-    /// An environment of a radiance map alone (no sun disc: a sun in the map is part of
-    /// the map), sampled in proportion to `luminance` of its radiance on a grid as fine as
-    /// the map (at most 1024 rows).
+    /// An environment of a radiance map, sampled in proportion to `luminance` of its
+    /// radiance on a grid as fine as the map (at most 1024 rows), with the sun taken out of
+    /// it (if any) as a disc.
     pub fn from_map(
         map: crate::envmap::EnvMap,
+        sun: Option<crate::envmap::ExtractedSun>,
         luminance: impl Fn(V3) -> f32,
         placeholder: SkyModel,
     ) -> Environment {
+        // Cells as fine as the texels (at most 1024 rows), each averaged over 3 x 3 points
+        // so that the grid's offset from the texels' loses nothing bright.
         let nt = map.height().min(1024);
-        let table = DirectionTable::new(nt, 2 * nt, |d| luminance(map.radiance(d)));
+        let table = DirectionTable::averaged(nt, 2 * nt, 3, |d| luminance(map.radiance(d)));
         Environment {
             sky: placeholder,
             colour: V3::ONE,
-            sun: None,
+            sun: sun.map(|s| Sun {
+                dir: s.direction,
+                cos_max: 1.0 - s.solid_angle / (2.0 * PI),
+                radiance: s.radiance,
+            }),
             map: Some(map),
             table,
         }
@@ -226,17 +233,31 @@ impl DirectionTable {
     /// Tabulates `f` at cell centres (a floor of 1 % of the mean keeps every direction
     /// possible, so that the density never vanishes where `f` is small but not zero).
     pub fn new(nt: usize, np: usize, f: impl Fn(V3) -> f32) -> DirectionTable {
+        Self::averaged(nt, np, 1, f)
+    }
+
+    /// As [`DirectionTable::new`], with `f` averaged over `k` × `k` points of each cell
+    /// (uniform in cos θ and φ) instead of taken at its centre, so that a feature smaller
+    /// than a cell (the sun in an environment map) still weighs its cell.
+    pub fn averaged(nt: usize, np: usize, k: usize, f: impl Fn(V3) -> f32) -> DirectionTable {
+        let k = k.max(1);
         let mut w = vec![0f32; nt * np];
         let dphi = 2.0 * PI / np as f32;
         for i in 0..nt {
             let t0 = PI * i as f32 / nt as f32;
             let t1 = PI * (i + 1) as f32 / nt as f32;
             let omega = (t0.cos() - t1.cos()) * dphi;
-            let tc = 0.5 * (t0 + t1);
             for j in 0..np {
-                let pc = (j as f32 + 0.5) * dphi;
-                let d = v3(tc.sin() * pc.cos(), tc.sin() * pc.sin(), tc.cos());
-                w[i * np + j] = f(d).max(0.0) * omega;
+                let mut sum = 0.0f32;
+                for a in 0..k {
+                    let ct = t0.cos() + (t1.cos() - t0.cos()) * (a as f32 + 0.5) / k as f32;
+                    let st = (1.0 - ct * ct).max(0.0).sqrt();
+                    for b in 0..k {
+                        let pc = (j as f32 + (b as f32 + 0.5) / k as f32) * dphi;
+                        sum += f(v3(st * pc.cos(), st * pc.sin(), ct)).max(0.0);
+                    }
+                }
+                w[i * np + j] = sum / (k * k) as f32 * omega;
             }
         }
         let total: f32 = w.iter().sum::<f32>().max(1e-30);
@@ -282,10 +303,10 @@ impl DirectionTable {
         let ct = c0 + (c1 - c0) * ti;
         let st = (1.0 - ct * ct).max(0.0).sqrt();
         let phi = (j as f32 + tj) * 2.0 * PI / self.np as f32;
-        (
-            v3(st * phi.cos(), st * phi.sin(), ct),
-            self.density[i * self.np + j],
-        )
+        let d = v3(st * phi.cos(), st * phi.sin(), ct);
+        // The density of the cell `pdf` finds the direction in: at a cell's edge rounding
+        // can put it in the neighbour, and light sampling and MIS must agree.
+        (d, self.pdf(d))
     }
 
     /// Density per steradian of a unit direction.

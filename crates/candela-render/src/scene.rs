@@ -634,22 +634,33 @@ impl Scene {
 }
 
 impl Scene {
-    /// Adds a sky (and its sun) as the environment, in the scene's colours: both
-    /// daylight components take the D65 spectrum.
     /// Makes a latitude-longitude radiance map the environment (seen in the background,
     /// sampled for light in proportion to its luminance and through the windows). The
     /// map's texels must already be in the rendering space ([`Scene::output_to_render`]).
-    pub fn set_environment_map(&mut self, map: crate::envmap::EnvMap) {
+    /// With `extract_sun`, a compact bright region becomes a sun disc
+    /// ([`crate::envmap::EnvMap::extract_sun`]), returned for reporting.
+    pub fn set_environment_map(
+        &mut self,
+        mut map: crate::envmap::EnvMap,
+        extract_sun: bool,
+    ) -> Option<crate::envmap::ExtractedSun> {
         let colour = self.colour.clone();
         let luminance = move |c: V3| match &colour {
             Some(s) => s.luminance([c.x, c.y, c.z]).max(0.0),
             None => c.average().max(0.0),
         };
+        let sun = if extract_sun {
+            map.extract_sun(&luminance)
+        } else {
+            None
+        };
         self.environment = Some(Environment::from_map(
             map,
+            sun,
             luminance,
             crate::coefficients::uniform_environment(),
         ));
+        sun
     }
 
     /// The matrix taking linear sRGB (the output space) to the rendering space, for
@@ -661,6 +672,8 @@ impl Scene {
         }
     }
 
+    /// Adds a sky (and its sun) as the environment, in the scene's colours: both
+    /// daylight components take the D65 spectrum.
     pub fn set_sky(&mut self, sky: crate::light::SkyModel) {
         let d65 = candela_color::illuminant::by_name("D65").expect("D65 is tabulated");
         let c = self
