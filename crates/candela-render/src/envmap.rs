@@ -160,7 +160,7 @@ impl EnvMap {
         sorted.sort_by(f32::total_cmp);
         let median = sorted[sorted.len() / 2];
         let threshold = (0.1 * peak).max(50.0 * median);
-        if !(peak > threshold) {
+        if peak.is_nan() || peak <= threshold {
             return None;
         }
         // Flood fill from the peak (4-neighbours, wrapping in azimuth).
@@ -204,7 +204,7 @@ impl EnvMap {
             }
             for n in around {
                 if !inside[n] {
-                    ring = ring + self.texels[n];
+                    ring += self.texels[n];
                     ring_n += 1;
                 }
             }
@@ -219,8 +219,8 @@ impl EnvMap {
         for &k in &region {
             let om = self.texel_solid_angle(k / w);
             let excess = (self.texels[k] - fill).max(V3::ZERO);
-            flux = flux + excess * om;
-            centre = centre + self.texel_direction(k % w, k / w) * (luminance(excess) * om);
+            flux += excess * om;
+            centre += self.texel_direction(k % w, k / w) * (luminance(excess) * om);
             self.texels[k] = fill;
         }
         let direction = if centre.length() > 0.0 {
