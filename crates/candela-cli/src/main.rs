@@ -6,6 +6,7 @@
 mod calibrate_cmds;
 mod chart;
 mod color;
+mod composite_cmd;
 mod daylight_cmd;
 mod daylight_plan;
 mod demo;
@@ -77,6 +78,9 @@ enum Command {
     /// Annual daylight of a scene from a weather file (daylight coefficients, as
     /// Radiance's two-phase method): hourly illuminance, DA, sDA, ASE, UDI, daylight factor.
     Daylight(daylight_cmd::DaylightArgs),
+    /// Place synthetic objects into a photograph by differential rendering, lit by a
+    /// light probe (Debevec 1998).
+    Composite(composite_cmd::CompositeArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -115,6 +119,7 @@ fn main() {
         Command::Interp(args) => interp_cmd::run(args),
         Command::Glare(args) => glare_cmd::run(args),
         Command::Daylight(args) => daylight_cmd::run(args),
+        Command::Composite(args) => composite_cmd::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

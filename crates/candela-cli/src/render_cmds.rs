@@ -29,12 +29,12 @@ fn view_option_arity(word: &str) -> Option<usize> {
     }
 }
 
-/// Moves Radiance view options of `render`, `interp` and `glare` into one `--view-words`
+/// Moves Radiance view options of `render`, `interp`, `glare` and `composite` into one `--view-words`
 /// argument.
 pub fn gather_view_options(args: Vec<String>) -> Vec<String> {
     if !matches!(
         args.get(1).map(String::as_str),
-        Some("render" | "interp" | "glare")
+        Some("render" | "interp" | "glare" | "composite")
     ) {
         return args;
     }
