@@ -157,8 +157,8 @@ impl EnvMap {
                 |best, (k, &l)| if l > best.1 { (k, l) } else { best },
             );
         let mut sorted = lum.clone();
-        sorted.sort_by(f32::total_cmp);
-        let median = sorted[sorted.len() / 2];
+        let mid = sorted.len() / 2;
+        let median = *sorted.select_nth_unstable_by(mid, f32::total_cmp).1;
         let threshold = (0.1 * peak).max(50.0 * median);
         if peak.is_nan() || peak <= threshold {
             return None;

@@ -167,7 +167,7 @@ impl Environment {
     pub fn from_map(
         map: crate::envmap::EnvMap,
         sun: Option<crate::envmap::ExtractedSun>,
-        luminance: impl Fn(V3) -> f32,
+        luminance: impl Fn(V3) -> f32 + Sync,
         placeholder: SkyModel,
     ) -> Environment {
         // Cells as fine as the texels (at most 1024 rows), each averaged over 3 x 3 points
@@ -232,22 +232,28 @@ fn cdf_pick(cdf: &[f32], u: f32) -> (usize, f32) {
 impl DirectionTable {
     /// Tabulates `f` at cell centres (a floor of 1 % of the mean keeps every direction
     /// possible, so that the density never vanishes where `f` is small but not zero).
-    pub fn new(nt: usize, np: usize, f: impl Fn(V3) -> f32) -> DirectionTable {
+    pub fn new(nt: usize, np: usize, f: impl Fn(V3) -> f32 + Sync) -> DirectionTable {
         Self::averaged(nt, np, 1, f)
     }
 
     /// As [`DirectionTable::new`], with `f` averaged over `k` × `k` points of each cell
     /// (uniform in cos θ and φ) instead of taken at its centre, so that a feature smaller
     /// than a cell (the sun in an environment map) still weighs its cell.
-    pub fn averaged(nt: usize, np: usize, k: usize, f: impl Fn(V3) -> f32) -> DirectionTable {
+    pub fn averaged(
+        nt: usize,
+        np: usize,
+        k: usize,
+        f: impl Fn(V3) -> f32 + Sync,
+    ) -> DirectionTable {
+        use rayon::prelude::*;
         let k = k.max(1);
-        let mut w = vec![0f32; nt * np];
         let dphi = 2.0 * PI / np as f32;
-        for i in 0..nt {
+        let mut w = vec![0f32; nt * np];
+        w.par_chunks_mut(np).enumerate().for_each(|(i, row)| {
             let t0 = PI * i as f32 / nt as f32;
             let t1 = PI * (i + 1) as f32 / nt as f32;
             let omega = (t0.cos() - t1.cos()) * dphi;
-            for j in 0..np {
+            for (j, cell) in row.iter_mut().enumerate() {
                 let mut sum = 0.0f32;
                 for a in 0..k {
                     let ct = t0.cos() + (t1.cos() - t0.cos()) * (a as f32 + 0.5) / k as f32;
@@ -257,9 +263,9 @@ impl DirectionTable {
                         sum += f(v3(st * pc.cos(), st * pc.sin(), ct)).max(0.0);
                     }
                 }
-                w[i * np + j] = sum / (k * k) as f32 * omega;
+                *cell = sum / (k * k) as f32 * omega;
             }
-        }
+        });
         let total: f32 = w.iter().sum::<f32>().max(1e-30);
         let mut solid = vec![0f32; nt * np];
         for i in 0..nt {
