@@ -74,6 +74,47 @@ def test_interp_matches_pinterp(candela_bin, name):
     assert np.all(filled > 0) or name == "skylit_room", "background fill leaves no hole"
 
 
+@pytest.mark.parametrize("name", ["cornell", "sphere_room"])
+def test_motion_blur_matches_averaged_renders(candela_bin, name):
+    """`interp -B 8` from two rpict pictures (eye 0.15 m left and right) over a camera moving
+    0.2 m sideways within the shutter, against the mean of eight rpict renders at the same
+    eight views: mean absolute difference within 2 % of the mean luminance (the inputs and the
+    eight renders carry their own sampling noise). Diffuse scenes: reprojection moves what a
+    surface shows with the surface, so view-dependent highlights (glossy_metal: 6.4 %) do not
+    follow, in pinterp as here."""
+    env = rr.radiance_env()
+    view = base_view(name)
+    n = 8
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        octree, _ = rr.build_octree(name, work, env)
+        rp = ["-x", X, "-y", Y, "-pj", "0", "-ps", "1", "-ab", "1", "-ad", "256", "-dj", "0"]
+        inputs = []
+        for k, dx in enumerate([-0.15, 0.15]):
+            pic, zbf = work / f"p{k}.hdr", work / f"p{k}.zbf"
+            rr.sh(["rpict", *moved(view, dx), *rp, "-z", str(zbf), "-o", str(pic), octree], work, env)
+            inputs += [str(pic), str(zbf)]
+        truth = None
+        for k in range(n):
+            dx = -0.1 + 0.2 * (k + 0.5) / n
+            pic = work / f"t{k}.hdr"
+            rr.sh(["rpict", *moved(view, dx), *rp, "-o", str(pic), octree], work, env)
+            img = lum(rr.read_picture(pic, env))
+            truth = img if truth is None else truth + img
+        truth /= n
+        end = work / "end.vf"
+        end.write_text(" ".join(moved(view, 0.1)) + "\n")
+        out = work / "blur.hdr"
+        r = subprocess.run([str(candela_bin), "interp", *moved(view, -0.1), "-x", X, "-y", Y, "-B", str(n),
+                            "--blur-to", str(end), "-o", str(out), *inputs], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        ours = lum(rr.read_picture(out, env))
+    mad = np.mean(np.abs(ours - truth)) / truth.mean()
+    print(f"{name}: interp -B {n} vs the mean of {n} rpict renders: mean |difference| {mad:.2%} of the mean, "
+          f"mean ratio {ours.mean() / truth.mean():.4f}")
+    assert mad <= 0.02
+
+
 def test_bad_inputs_are_clear_errors(candela_bin, tmp_path):
     pic = tmp_path / "a.hdr"
     r = subprocess.run([str(candela_bin), "render", str(rr.SCENES["cornell"]["dir"] / "cornell.mgf"),

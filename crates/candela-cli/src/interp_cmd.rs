@@ -49,6 +49,15 @@ pub struct InterpArgs {
     /// Depth file of the new view (pinterp -z), as `render -z` writes them.
     #[arg(short = 'z', value_name = "FILE.zbf")]
     pub depth: Option<PathBuf>,
+    /// Motion blur (pinterp -B): average this many views spread evenly over the camera's
+    /// path from the new view to --blur-to's (the shutter's opening and closing), each
+    /// interpolated from the pictures.
+    #[arg(short = 'B', value_name = "N", requires = "blur_to")]
+    pub blur: Option<u32>,
+    /// The view at the end of the shutter time for -B: a view file, or a picture with a
+    /// VIEW line.
+    #[arg(long, value_name = "VIEWFILE")]
+    pub blur_to: Option<PathBuf>,
     #[arg(long = "view-words", hide = true, default_value = "")]
     pub view_words: String,
 }
@@ -126,6 +135,10 @@ pub fn run(a: InterpArgs) -> Result<()> {
         },
         fill,
     };
+    if let Some(n) = a.blur {
+        let end_file = a.blur_to.as_ref().expect("clap requires --blur-to with -B");
+        return run_blur(&a, &sources, &opts, view, end_file, n, (w, h), &spec);
+    }
     let out = reproject(&sources, &target, w, h, &opts)?;
     let mut img = out.image;
     img.header.push(format!(
@@ -151,6 +164,93 @@ pub fn run(a: InterpArgs) -> Result<()> {
         } else {
             ", left black"
         }
+    );
+    Ok(())
+}
+
+/// A view `t` of the way from `a` to `b` (every parameter linearly).
+fn view_between(a: &View, b: &View, t: f64) -> View {
+    let lerp = |x: f64, y: f64| x + (y - x) * t;
+    let lerp3 = |x: [f64; 3], y: [f64; 3]| [lerp(x[0], y[0]), lerp(x[1], y[1]), lerp(x[2], y[2])];
+    View {
+        kind: a.kind,
+        point: lerp3(a.point, b.point),
+        direction: lerp3(a.direction, b.direction),
+        up: lerp3(a.up, b.up),
+        horiz: lerp(a.horiz, b.horiz),
+        vert: lerp(a.vert, b.vert),
+        shift: lerp(a.shift, b.shift),
+        lift: lerp(a.lift, b.lift),
+        fore: lerp(a.fore, b.fore),
+        aft: lerp(a.aft, b.aft),
+    }
+}
+
+/// `interp -B`: the average of `n` interpolated views along the camera's path.
+#[allow(clippy::too_many_arguments)]
+fn run_blur(
+    a: &InterpArgs,
+    sources: &[Source],
+    opts: &Options,
+    start: View,
+    end_file: &Path,
+    n: u32,
+    (w, h): (u32, u32),
+    spec: &WriteSpec,
+) -> Result<()> {
+    if n == 0 || n > 10_000 {
+        bail!("-B {n}: expected 1 to 10000 views");
+    }
+    if a.depth.is_some() {
+        bail!("-z and -B cannot go together: a blurred picture has no single depth per pixel");
+    }
+    let bytes = candela_image::view::read_view_file(end_file)?;
+    let mut end = start;
+    let applied = end
+        .apply_view_file(&bytes)
+        .with_context(|| format!("--blur-to {}", end_file.display()))?;
+    if applied == 0 {
+        bail!("--blur-to {}: no view options in it", end_file.display());
+    }
+    if end.kind != start.kind {
+        bail!(
+            "--blur-to {}: a -vt{} view, the new view is -vt{}",
+            end_file.display(),
+            end.kind.letter(),
+            start.kind.letter()
+        );
+    }
+    let mut sum = vec![0f64; (w * h * 3) as usize];
+    let mut holes = 0u64;
+    let mut last = None;
+    for k in 0..n {
+        let t = (k as f64 + 0.5) / n as f64;
+        let v = view_between(&start, &end, t);
+        let out = reproject(sources, &v.projection()?, w, h, opts)?;
+        holes += out.holes as u64;
+        for (s, &p) in sum.iter_mut().zip(out.image.data()) {
+            *s += p as f64;
+        }
+        last = Some(out.image);
+    }
+    let mut img = last.expect("n >= 1");
+    for (d, s) in img.data_mut().iter_mut().zip(&sum) {
+        *d = (*s / n as f64) as f32;
+    }
+    img.view = Some(start.to_view_string());
+    img.header.push(format!(
+        "candela interp -B {n} --blur-to {} -t {} {} --fill {} ({} pictures)",
+        end_file.display(),
+        a.threshold,
+        if a.quick { "-q" } else { "-a" },
+        a.fill,
+        sources.len()
+    ));
+    io::write(&a.output, &img, spec)?;
+    eprintln!(
+        "wrote {}: {w} x {h}, the mean of {n} views along the camera's path; {:.2} % of the pixels reached by no picture on average",
+        a.output.display(),
+        100.0 * holes as f64 / (n as f64 * w as f64 * h as f64)
     );
     Ok(())
 }
