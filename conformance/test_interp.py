@@ -20,6 +20,7 @@ import pytest
 import render_reference as rr
 
 SCENES = ["cornell", "glossy_metal", "sphere_room", "skylit_room"]
+HERE_REF = Path(__file__).resolve().parent / "render_ref"
 X = Y = "64"
 
 
@@ -113,6 +114,43 @@ def test_motion_blur_matches_averaged_renders(candela_bin, name):
     print(f"{name}: interp -B {n} vs the mean of {n} rpict renders: mean |difference| {mad:.2%} of the mean, "
           f"mean ratio {ours.mean() / truth.mean():.4f}")
     assert mad <= 0.02
+
+
+def test_rendered_holes_match_a_direct_render(candela_bin):
+    """`--fill render` (pinterp -fr): the cornell box's view interpolated from two rpict
+    pictures 0.4 m to each side, the pixels neither reaches rendered by candela from the MGF
+    scene; over those pixels the mean luminance must match the converged rpict reference of
+    that view (conformance/render_ref/cornell.hdr, -ab 8) within 3 %."""
+    env = rr.radiance_env()
+    name = "cornell"
+    view = base_view(name)
+    s = rr.SCENES[name]
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        octree, _ = rr.build_octree(name, work, env)
+        inputs = []
+        for k, dx in enumerate([-0.4, 0.4]):
+            pic, zbf = work / f"p{k}.hdr", work / f"p{k}.zbf"
+            rr.sh(["rpict", *moved(view, dx), "-x", X, "-y", Y, "-pj", "0", "-ps", "1", "-ab", "1",
+                   "-ad", "64", "-dj", "0", "-z", str(zbf), "-o", str(pic), octree], work, env)
+            inputs += [str(pic), str(zbf)]
+        holes_only = work / "holes.hdr"
+        r = subprocess.run([str(candela_bin), "interp", *view, "-x", X, "-y", Y, "--fill", "none",
+                            "-o", str(holes_only), *inputs], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        out = work / "fr.hdr"
+        r = subprocess.run([str(candela_bin), "interp", *view, "-x", X, "-y", Y, "--fill", "render",
+                            "--scene", str(s["dir"] / s["mgf"]), "--spp", "1024", "--bounces", "8",
+                            "--space", "radiance", "-o", str(out), *inputs], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        hole = lum(rr.read_picture(holes_only, env)) == 0
+        ours = lum(rr.read_picture(out, env))
+        ref = lum(rr.read_picture(HERE_REF / "cornell.hdr", env))
+    ratio = ours[hole].mean() / ref[hole].mean()
+    print(f"cornell --fill render: {hole.sum()} hole pixels, mean luminance ratio to rpict's reference {ratio:.4f}")
+    assert hole.sum() >= 30
+    assert abs(ratio - 1) <= 0.03
+    assert np.all(ours > 0)
 
 
 def test_bad_inputs_are_clear_errors(candela_bin, tmp_path):

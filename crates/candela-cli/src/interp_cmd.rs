@@ -43,9 +43,23 @@ pub struct InterpArgs {
     #[arg(short = 'q')]
     pub quick: bool,
     /// Holes (pixels no input reaches): `background` fills them from the farther of the
-    /// nearest pixels on their row, `none` leaves them black (pinterp -fb / -f0).
+    /// nearest pixels on their row, `none` leaves them black (pinterp -fb / -f0),
+    /// `render` renders them with candela from --scene (pinterp -fr).
     #[arg(long, default_value = "background")]
     pub fill: String,
+    /// The MGF scene to render holes from with `--fill render` (its own luminaires light
+    /// it; sky and environment options are not taken here).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Samples per hole pixel with `--fill render`.
+    #[arg(long, default_value_t = 64)]
+    pub spp: u32,
+    /// Most scattering events per path with `--fill render`.
+    #[arg(long, default_value_t = 8)]
+    pub bounces: u32,
+    /// Rendering space with `--fill render` (auto, sharp, srgb, radiance, xyz).
+    #[arg(long, default_value = "auto")]
+    pub space: String,
     /// Depth file of the new view (pinterp -z), as `render -z` writes them.
     #[arg(short = 'z', value_name = "FILE.zbf")]
     pub depth: Option<PathBuf>,
@@ -102,11 +116,15 @@ pub fn run(a: InterpArgs) -> Result<()> {
             a.threshold
         );
     }
+    let render_holes = a.fill == "render";
     let fill = match a.fill.as_str() {
         "background" => Fill::Background,
-        "none" => Fill::None,
-        other => bail!("--fill {other:?}: expected background or none"),
+        "none" | "render" => Fill::None,
+        other => bail!("--fill {other:?}: expected background, none or render"),
     };
+    if render_holes && a.scene.is_none() {
+        bail!("--fill render needs --scene SCENE.mgf to render the holes from");
+    }
     let spec = WriteSpec::for_path(&a.output, None, None)?;
     let mut loaded = Vec::new();
     for pair in a.inputs.chunks_exact(2) {
@@ -141,6 +159,10 @@ pub fn run(a: InterpArgs) -> Result<()> {
     }
     let out = reproject(&sources, &target, w, h, &opts)?;
     let mut img = out.image;
+    if render_holes {
+        let scene_path = a.scene.as_ref().expect("checked above");
+        render_holes_into(&mut img, &out.hole_mask, scene_path, view, (w, h), &a)?;
+    }
     img.header.push(format!(
         "candela interp -t {} {} --fill {} ({} pictures)",
         a.threshold,
@@ -159,7 +181,9 @@ pub fn run(a: InterpArgs) -> Result<()> {
         out.holes,
         w as u64 * h as u64,
         100.0 * out.holes as f64 / (w as f64 * h as f64),
-        if fill == Fill::Background {
+        if render_holes {
+            ", rendered"
+        } else if fill == Fill::Background {
             ", filled from the background"
         } else {
             ", left black"
@@ -252,5 +276,61 @@ fn run_blur(
         a.output.display(),
         100.0 * holes as f64 / (n as f64 * w as f64 * h as f64)
     );
+    Ok(())
+}
+
+/// `--fill render`: the hole pixels rendered from the scene (pinterp -fr), in the
+/// pictures' colours and exposure.
+fn render_holes_into(
+    img: &mut Image,
+    holes: &[bool],
+    scene_path: &Path,
+    view: View,
+    (w, h): (u32, u32),
+    a: &InterpArgs,
+) -> Result<()> {
+    if !holes.iter().any(|&h| h) {
+        return Ok(());
+    }
+    if a.spp == 0 {
+        bail!("--spp must be at least 1");
+    }
+    let colour = candela_render::ColourChoice {
+        space: a.space.clone(),
+        ..candela_render::ColourChoice::default()
+    };
+    let mut scene =
+        candela_render::load_file(scene_path, &colour, &candela_render::LoadOptions::default())
+            .with_context(|| format!("cannot load {}", scene_path.display()))?;
+    scene.finish();
+    let opts = candela_render::RenderOptions {
+        width: w,
+        height: h,
+        view,
+        spp: a.spp,
+        noise: None,
+        seed: 0,
+        first_sample: 0,
+        settings: candela_render::Settings {
+            max_bounces: a.bounces,
+            ..candela_render::Settings::default()
+        },
+        denoise: false,
+        irradiance: false,
+        time_limit: None,
+        max_memory: None,
+    };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let r = candela_render::render::render_pixels(&scene, &opts, Some(holes), &stop, &|_| {})?;
+    let mut rendered = r.image;
+    rendered.convert_colorimetry(img.colorimetry)?;
+    let k = img.exposure as f32;
+    for (i, &hole) in holes.iter().enumerate() {
+        if hole {
+            for c in 0..3 {
+                img.data_mut()[3 * i + c] = rendered.data()[3 * i + c] * k;
+            }
+        }
+    }
     Ok(())
 }

@@ -82,6 +82,8 @@ pub struct Reprojected {
     pub depth: Vec<f32>,
     /// Pixels nothing landed on, before filling.
     pub holes: usize,
+    /// Per pixel, top row first: nothing landed on it (before filling).
+    pub hole_mask: Vec<bool>,
 }
 
 /// Reprojects `sources` into `target` at `width × height` pixels.
@@ -177,7 +179,8 @@ pub fn reproject(
             }
         }
     }
-    let holes = count.iter().filter(|&&n| n == 0).count();
+    let hole_mask: Vec<bool> = count.iter().map(|&n| n == 0).collect();
+    let holes = hole_mask.iter().filter(|&&h| h).count();
     if opts.fill == Fill::Background {
         fill_from_background(&mut sum, &mut count, &mut zbuf, w);
     }
@@ -204,6 +207,7 @@ pub fn reproject(
         image,
         depth,
         holes,
+        hole_mask,
     })
 }
 

@@ -196,6 +196,19 @@ pub fn render(
     stop: &AtomicBool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Rendered> {
+    render_pixels(scene, opts, None, stop, progress)
+}
+
+/// As [`render`], for only the pixels where `pixels` holds (row-major, top row first;
+/// `None`: all); the others stay black with no samples. View interpolation renders its
+/// holes this way.
+pub fn render_pixels(
+    scene: &Scene,
+    opts: &RenderOptions,
+    pixels: Option<&[bool]>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Rendered> {
     let (w, h) = (opts.width, opts.height);
     if w == 0 || h == 0 || (w as u64) * (h as u64) > MAX_PIXELS {
         return Err(RenderError::Options(format!(
@@ -219,8 +232,17 @@ pub fn render(
         n: vec![0; n],
         features: vec![Features::default(); n],
     };
-    let mut active: Vec<bool> = vec![true; n];
-    let total = opts.spp as u64 * n as u64;
+    let mut active: Vec<bool> = match pixels {
+        Some(p) if p.len() == n => p.to_vec(),
+        Some(p) => {
+            return Err(RenderError::Options(format!(
+                "a pixel mask of {} values for {w} x {h} pixels",
+                p.len()
+            )))
+        }
+        None => vec![true; n],
+    };
+    let total = opts.spp as u64 * active.iter().filter(|&&a| a).count() as u64;
     let done = AtomicU64::new(0);
     let mut taken = 0u32;
     let mut pass = 0u32;
