@@ -3,6 +3,7 @@
 //! A thin layer over the library crates: each subcommand parses its flags, calls the
 //! library, and prints or writes the result.
 
+mod animate_cmd;
 mod calibrate_cmds;
 mod chart;
 mod color;
@@ -81,6 +82,9 @@ enum Command {
     /// Place synthetic objects into a photograph by differential rendering, lit by a
     /// light probe (Debevec 1998).
     Composite(composite_cmd::CompositeArgs),
+    /// A walk-through from a list of views: key frames rendered, the frames between
+    /// them interpolated by reprojection, only their holes rendered.
+    Animate(animate_cmd::AnimateArgs),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -120,6 +124,7 @@ fn main() {
         Command::Glare(args) => glare_cmd::run(args),
         Command::Daylight(args) => daylight_cmd::run(args),
         Command::Composite(args) => composite_cmd::run(args),
+        Command::Animate(args) => animate_cmd::run(args),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");
