@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pictures import read_pfm, set_rgb_variant, write_pfm
+
 HERE = Path(__file__).resolve().parent
 MAP = HERE / "envmaps" / "royal_esplanade_1k.hdr"
 SIZE = 96
@@ -72,20 +74,6 @@ sph s2 0.3
 """
 
 
-def set_rgb_variant():
-    mi = pytest.importorskip("mitsuba", reason="Mitsuba 3 is optional")
-    for variant in ("llvm_ad_rgb", "scalar_rgb"):
-        try:
-            mi.set_variant(variant)
-            if variant.startswith("llvm"):
-                import drjit as dr
-                dr.eval(dr.llvm.Float([1.0]) + 1)
-            return mi
-        except Exception:  # noqa: BLE001 - no LLVM: fall back
-            continue
-    pytest.skip("no RGB Mitsuba variant works here")
-
-
 def mitsuba_world(mi, srgb_map: Path) -> dict:
     T = mi.ScalarTransform4f
     scene = {
@@ -113,7 +101,7 @@ def box(mi, rgb):
 
 
 def test_composite_matches_the_truth(candela_bin, tmp_path):
-    mi = set_rgb_variant()
+    mi, _ = set_rgb_variant()
     srgb_map = tmp_path / "map.exr"
     subprocess.run([str(candela_bin), "convert", str(MAP), str(srgb_map), "--primaries", "srgb"], check=True,
                    capture_output=True)
@@ -129,7 +117,7 @@ def test_composite_matches_the_truth(candela_bin, tmp_path):
     truth = np.array(mi.render(mi.load_dict(truth_scene), spp=SPP, seed=2), dtype=np.float64)[..., :3]
     # The plate as a photograph: a PFM of linear sRGB radiance, 179 cd/m2 per unit.
     pfm = tmp_path / "plate.pfm"
-    pfm.write_bytes(f"PF\n{SIZE} {SIZE}\n-1.0\n".encode() + plate[::-1].astype("<f4").tobytes())
+    write_pfm(pfm, plate)
     local, objects = tmp_path / "local.mgf", tmp_path / "objects.mgf"
     local.write_text(LOCAL)
     objects.write_text(OBJECTS)
@@ -139,8 +127,7 @@ def test_composite_matches_the_truth(candela_bin, tmp_path):
                         "--preview", str(tmp_path / "preview.png"), *VIEW], capture_output=True, text=True,
                        timeout=600)
     assert p.returncode == 0, p.stderr
-    b = out.read_bytes().split(b"\n", 3)
-    comp = np.frombuffer(b[3], "<f4").reshape(SIZE, SIZE, 3)[::-1].astype(np.float64)
+    comp = read_pfm(out)
     lum = lambda x: x @ np.array([0.2126, 0.7152, 0.0722])  # noqa: E731
     # Object pixels: where the truth differs from the plate by a lot and the composite too
     # shows an object (both renderers' object silhouettes); kept out of the block test.

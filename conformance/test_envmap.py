@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pictures import read_pfm, set_rgb_variant
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 MAP = HERE / "envmaps" / "royal_esplanade_1k.hdr"
@@ -130,29 +132,6 @@ def test_irradiance_matches_quadrature_and_rtrace(irradiance):
         RESULTS.append(f"irradiance facing {n}: quadrature {q:.1f} lx, candela {o / q - 1:+.2%}, rtrace {r / q - 1:+.2%}")
     assert np.all(np.abs(ours / quad - 1) < 0.01), RESULTS[-5:]
     assert np.all(np.abs(ours / rad - 1) < 0.02), RESULTS[-5:]
-
-
-def set_rgb_variant():
-    mi = pytest.importorskip("mitsuba", reason="Mitsuba 3 is optional")
-    for variant in ("llvm_ad_rgb", "scalar_rgb"):
-        try:
-            mi.set_variant(variant)
-            if variant.startswith("llvm"):
-                import drjit as dr
-                dr.eval(dr.llvm.Float([1.0]) + 1)
-            return mi, variant
-        except Exception:  # noqa: BLE001 - no LLVM: fall back
-            continue
-    pytest.skip("no RGB Mitsuba variant works here")
-
-
-def read_pfm(path: Path) -> np.ndarray:
-    b = path.read_bytes()
-    parts = b.split(b"\n", 3)
-    w, h = map(int, parts[1].split())
-    scale = float(parts[2])
-    a = np.frombuffer(parts[3], "<f4" if scale < 0 else ">f4").reshape(h, w, 3)
-    return a[::-1].astype(np.float64)
 
 
 def lab(xyz, white):

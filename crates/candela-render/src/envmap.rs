@@ -338,6 +338,26 @@ mod tests {
         )
     }
 
+    /// Calls `f(row, column, direction, solid angle)` for the cells of an `nt` × `np`
+    /// grid over the sphere (θ from +z, φ from +x).
+    fn for_each_cell(nt: usize, np: usize, mut f: impl FnMut(usize, usize, V3, f64)) {
+        use std::f64::consts::PI;
+        for i in 0..nt {
+            let (t0, t1) = (PI * i as f64 / nt as f64, PI * (i + 1) as f64 / nt as f64);
+            let tc = 0.5 * (t0 + t1);
+            let om = (t0.cos() - t1.cos()) * 2.0 * PI / np as f64;
+            for j in 0..np {
+                let ph = 2.0 * PI * (j as f64 + 0.5) / np as f64;
+                let d = v3(
+                    (tc.sin() * ph.cos()) as f32,
+                    (tc.sin() * ph.sin()) as f32,
+                    tc.cos() as f32,
+                );
+                f(i, j, d, om);
+            }
+        }
+    }
+
     #[test]
     fn the_sampling_density_integrates_to_one_and_matches_its_samples() {
         let dir = v3(0.3, -0.6, 0.74).normalized();
@@ -345,21 +365,7 @@ mod tests {
         // ∫ pdf dω over a grid four times finer than the density's own 128 x 256 cells.
         let (nt, np) = (512usize, 1024usize);
         let mut total = 0.0f64;
-        for i in 0..nt {
-            let t0 = std::f64::consts::PI * i as f64 / nt as f64;
-            let t1 = std::f64::consts::PI * (i + 1) as f64 / nt as f64;
-            let tc = 0.5 * (t0 + t1);
-            let om = (t0.cos() - t1.cos()) * 2.0 * std::f64::consts::PI / np as f64;
-            for j in 0..np {
-                let ph = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
-                let d = v3(
-                    (tc.sin() * ph.cos()) as f32,
-                    (tc.sin() * ph.sin()) as f32,
-                    tc.cos() as f32,
-                );
-                total += env.sky_pdf(d) as f64 * om;
-            }
-        }
+        for_each_cell(nt, np, |_, _, d, om| total += env.sky_pdf(d) as f64 * om);
         assert!((total - 1.0).abs() < 1e-3, "{total}");
         // Chi-square of 200,000 samples in 16 x 32 cells against the density's cell masses.
         let (bt, bp) = (16usize, 32usize);
@@ -387,22 +393,9 @@ mod tests {
             counts[k] += 1.0;
         }
         let mut expected = vec![0f64; bt * bp];
-        for i in 0..nt {
-            let t0 = std::f64::consts::PI * i as f64 / nt as f64;
-            let t1 = std::f64::consts::PI * (i + 1) as f64 / nt as f64;
-            let tc = 0.5 * (t0 + t1);
-            let om = (t0.cos() - t1.cos()) * 2.0 * std::f64::consts::PI / np as f64;
-            for j in 0..np {
-                let ph = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
-                let d = v3(
-                    (tc.sin() * ph.cos()) as f32,
-                    (tc.sin() * ph.sin()) as f32,
-                    tc.cos() as f32,
-                );
-                let k = (i * bt / nt) * bp + j * bp / np;
-                expected[k] += env.sky_pdf(d) as f64 * om * n as f64;
-            }
-        }
+        for_each_cell(nt, np, |i, j, d, om| {
+            expected[(i * bt / nt) * bp + j * bp / np] += env.sky_pdf(d) as f64 * om * n as f64;
+        });
         let (chi2, dof) = counts
             .iter()
             .zip(&expected)
@@ -410,8 +403,8 @@ mod tests {
             .fold((0.0, 0usize), |(c, k), (o, e)| {
                 (c + (o - e) * (o - e) / e, k + 1)
             });
-        // Far beyond the 99.9th percentile of χ² with ~500 degrees of freedom would be
-        // about dof + 4.3 sqrt(2 dof); allow a little for the grid quadrature.
+        // The 99.9th percentile of χ² with ~500 degrees of freedom is about dof + 4.3
+        // sqrt(2 dof); allow a little for the grid quadrature.
         let limit = dof as f64 + 6.0 * (2.0 * dof as f64).sqrt();
         assert!(chi2 < limit, "chi2 {chi2} over {dof} cells (limit {limit})");
     }
