@@ -132,7 +132,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let first = views[0].projection()?;
     let (w, h) = candela_render::render::fit_resolution(first.v_size / first.h_size, a.x, a.y);
     let n = views.len();
-    let is_key = |k: usize| k % a.key_every == 0 || k + 1 == n;
+    let is_key = |k: usize| k.is_multiple_of(a.key_every) || k + 1 == n;
     let keys: Vec<usize> = (0..n).filter(|&k| is_key(k)).collect();
     let bar = ProgressBar::new(n as u64);
     bar.set_style(ProgressStyle::with_template(
@@ -174,9 +174,9 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         };
         // The frames between the previous key and this one.
         if let Some((pk, prev)) = rendered_keys.last() {
-            for f in pk + 1..k {
+            for (f, frame_view) in views.iter().enumerate().take(k).skip(pk + 1) {
                 bar.set_message(format!("frame {f} from keys {pk} and {k}"));
-                let target = views[f].projection()?;
+                let target = frame_view.projection()?;
                 let sources = [
                     Source {
                         image: &prev.image,
@@ -199,7 +199,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 if out.holes > 0 {
                     let holes = render_pixels(
                         &scene,
-                        &opts_for(views[f]),
+                        &opts_for(*frame_view),
                         Some(&out.hole_mask),
                         &stop,
                         &|_| {},
@@ -287,8 +287,8 @@ fn write_frame(
             Some(t) if lw > 0.0 => t.map.display_luminance(lw) / t.ld_max / lw * k_cd,
             _ => 0.0,
         };
-        for c in 0..3 {
-            px[c] = (img.data()[3 * i + c] as f64 * scale).clamp(0.0, 1.0) as f32;
+        for (c, v) in px.iter_mut().enumerate() {
+            *v = (img.data()[3 * i + c] as f64 * scale).clamp(0.0, 1.0) as f32;
         }
     }
     let png = path.with_extension("png");

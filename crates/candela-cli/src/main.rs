@@ -18,6 +18,7 @@ mod image_cmds;
 mod interp_cmd;
 mod mgf_cmds;
 mod photo_cmds;
+mod probe_cmd;
 mod render_cmds;
 mod scene_cmds;
 mod tonemap_cmds;
@@ -85,6 +86,11 @@ enum Command {
     /// A walk-through from a list of views: key frames rendered, the frames between
     /// them interpolated by reprojection, only their holes rendered.
     Animate(animate_cmd::AnimateArgs),
+    /// Light probes for image-based lighting: unwrap mirror-ball photographs, convert
+    /// environment maps between latlong, angular, cube and octahedral layouts, and measure
+    /// their illuminance.
+    #[command(subcommand)]
+    Probe(probe_cmd::ProbeCommand),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -123,6 +129,7 @@ fn main() {
         Command::Interp(args) => interp_cmd::run(args),
         Command::Glare(args) => glare_cmd::run(args),
         Command::Daylight(args) => daylight_cmd::run(args),
+        Command::Probe(cmd) => probe_cmd::run(cmd),
         Command::Composite(args) => composite_cmd::run(args),
         Command::Animate(args) => animate_cmd::run(args),
     };
