@@ -213,6 +213,27 @@ def test_daylight_factor_agrees_with_rtrace(study):
     assert rel.max() < 0.02 or np.all(np.abs(ours - ref) < 0.05), RESULTS[-1]
 
 
+def test_lm83_blinds_lower_sda(study, candela_bin, tmp_path):
+    """--blinds-closed: the same room with 8 % glazing transmittance as its closed blinds. The
+    shading closes in some occupied hours (the direct-sun rule), and sDA can only fall."""
+    d, _, outs = study
+    open_sda = json.loads((outs[0] / "summary.json").read_text())["sDA_300_50"]
+    closed = tmp_path / "closed.mgf"
+    closed.write_text(SCENE.read_text().replace("ts 0.84 0", "ts 0.08 0"))
+    assert "ts 0.08 0" in closed.read_text()
+    out = tmp_path / "blinds"
+    p = subprocess.run([str(candela_bin), "daylight", str(SCENE), "--weather", str(d / "site.wea"), "--points",
+                        str(d / "pts.txt"), "--bounces", str(BOUNCES), "--space", "radiance", "--blinds-closed",
+                        str(closed), "--hourly", "none", "-o", str(out)], capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    closed_hours = int(summary["shading"].split(" closed in ")[1].split()[0])
+    RESULTS.append(f"LM-83 blinds: closed in {closed_hours} occupied hours, sDA {100 * open_sda:.0f} % -> "
+                   f"{100 * summary['sDA_300_50']:.0f} %")
+    assert 0 < closed_hours < summary["occupied_hours"]
+    assert summary["sDA_300_50"] <= open_sda
+
+
 def test_bad_inputs_are_refused_with_the_file_and_line(candela_bin, tmp_path):
     pts = tmp_path / "bad.pts"
     pts.write_text("0 0 0.75 0 0 1\n1 1 nan 0 0 1\n")

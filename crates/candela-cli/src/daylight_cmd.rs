@@ -11,7 +11,7 @@ use candela_color::RgbSpace;
 use candela_daylight::matrix::{write_matrix, Matrix, MatrixFormat};
 use candela_daylight::metrics::{
     annual_sunlight_exposure, daylight_autonomy, daylight_factor, spatial_daylight_autonomy,
-    useful_daylight_illuminance, HourlyIlluminance, Occupancy, SdaOptions,
+    useful_daylight_illuminance, Blinds, HourlyIlluminance, Occupancy, SdaOptions,
 };
 use candela_daylight::patches::SkyPatches;
 use candela_daylight::sky_matrix::{sky_matrix, sun_steps, SkyMatrixOptions};
@@ -54,8 +54,8 @@ Sensors: --points FILE (x y z dx dy dz lines, as rtrace reads them) or --grid SP
 upward faces of the --floor material at --height above them.
 
 Metrics (occupied hours: --occupied 8,18, local standard time, every day, as IES LM-83): \
-daylight autonomy DA (--da 300 lx), spatial daylight autonomy sDA 300 lx / 50 % (no operable \
-shading modelled), annual sunlight exposure ASE 1000 lx / 250 h (direct sun only), useful \
+daylight autonomy DA (--da 300 lx), spatial daylight autonomy sDA 300 lx / 50 % (with LM-83's \
+operable-shading rule when --blinds-closed gives the scene with its blinds closed), annual sunlight exposure ASE 1000 lx / 250 h (direct sun only), useful \
 daylight illuminance UDI 100-2000 lx and its fell-short and exceeded parts, and with \
 --daylight-factor the daylight factor under the CIE overcast sky.
 
@@ -128,6 +128,11 @@ pub struct DaylightArgs {
     /// Also write the coefficient matrix (Radiance matrix format, as rfluxmtx writes it).
     #[arg(long)]
     coefficients: Option<PathBuf>,
+    /// The same scene with its operable shading (blinds) closed: sDA then follows IES
+    /// LM-83's rule, taking this scene's illuminance in every occupied hour in which more
+    /// than 2 % of the sensors get over 1000 lx of direct sun.
+    #[arg(long, value_name = "SCENE.mgf")]
+    blinds_closed: Option<PathBuf>,
     /// Use this coefficient matrix (e.g. from rfluxmtx) instead of tracing.
     #[arg(long)]
     use_coefficients: Option<PathBuf>,
@@ -149,14 +154,18 @@ fn pair(text: &str, what: &str) -> Result<(f64, f64)> {
 }
 
 fn load(args: &DaylightArgs) -> Result<Scene> {
+    load_path(args, &args.scene)
+}
+
+fn load_path(args: &DaylightArgs, path: &Path) -> Result<Scene> {
     let colour = ColourChoice {
         space: args.space.clone(),
         illuminant: None,
         daylight: true,
         bands: None,
     };
-    let mut scene = candela_render::load_file(&args.scene, &colour, &LoadOptions::default())
-        .with_context(|| format!("cannot load {}", args.scene.display()))?;
+    let mut scene = candela_render::load_file(path, &colour, &LoadOptions::default())
+        .with_context(|| format!("cannot load {}", path.display()))?;
     scene.finish();
     for w in &scene.stats.warnings {
         eprintln!("candela: warning: {w}");
@@ -223,6 +232,17 @@ fn coefficient_matrix(
         }
         return Ok(m);
     }
+    trace_coefficients(args, scene, sensors, patches, "coefficients")
+}
+
+/// The coefficient matrix traced in `scene` (in Radiance's RGB).
+fn trace_coefficients(
+    args: &DaylightArgs,
+    scene: &Scene,
+    sensors: &[Sensor],
+    patches: &SkyPatches,
+    label: &str,
+) -> Result<Matrix> {
     let opts = CoefficientOptions {
         paths: args.paths,
         bounces: args.bounces,
@@ -242,7 +262,7 @@ fn coefficient_matrix(
     scene.set_sky(candela_render::coefficients::uniform_environment());
     scene.finish();
     let scene = &scene;
-    let progress = bar(sensors.len() as u64, "coefficients")?;
+    let progress = bar(sensors.len() as u64, label)?;
     let t = Instant::now();
     let mut rows = daylight_coefficients(
         scene,
@@ -422,7 +442,24 @@ pub fn run(args: DaylightArgs) -> Result<()> {
         let direct = HourlyIlluminance::new(sensors.len(), steps, direct)?;
         let da = daylight_autonomy(&hourly, &occupancy, args.da)?;
         let udi = useful_daylight_illuminance(&hourly, &occupancy, udi_low, udi_high)?;
-        let sda = spatial_daylight_autonomy(&hourly, &occupancy, &SdaOptions::default())?;
+        let closed = match &args.blinds_closed {
+            Some(path) => {
+                let shaded = load_path(&args, path)?;
+                let dc =
+                    trace_coefficients(&args, &shaded, &sensors, &sky.patches, "blinds closed")?;
+                let lux = timestep_illuminance(&dc, &sky.matrix)?;
+                Some(HourlyIlluminance::new(sensors.len(), steps, lux)?)
+            }
+            None => None,
+        };
+        let sda_opts = match &closed {
+            Some(c) => SdaOptions {
+                blinds: Blinds::lm83(&direct, c),
+                ..SdaOptions::default()
+            },
+            None => SdaOptions::default(),
+        };
+        let sda = spatial_daylight_autonomy(&hourly, &occupancy, &sda_opts)?;
         let ase = annual_sunlight_exposure(&direct, &occupancy, 1000.0, 250)?;
         for (s, m) in per.iter_mut().enumerate() {
             m.da = da[s];
@@ -463,10 +500,16 @@ pub fn run(args: DaylightArgs) -> Result<()> {
             serde_json::json!({"fell_short": mean(&|m| m.udi[0]), "useful": mean(&|m| m.udi[1]),
                 "exceeded": mean(&|m| m.udi[2])}),
         );
-        summary.insert(
-            "shading".into(),
-            "none: sDA without LM-83's operable-shading rule".into(),
-        );
+        let shading = match &args.blinds_closed {
+            Some(path) => format!(
+                "LM-83 operable shading: {} closed in {} of {} occupied hours",
+                path.display(),
+                sda.blinds_closed.iter().filter(|&&c| c).count(),
+                occupancy.occupied_hours()
+            ),
+            None => "none: sDA without LM-83's operable-shading rule (give --blinds-closed)".into(),
+        };
+        summary.insert("shading".into(), shading.into());
         write_hourly(&args, weather, &sky.records, &hourly)?;
         layers.push(PlanLayer::new(
             "da",
@@ -685,7 +728,7 @@ fn report_html(
 <style>body{{font-family:sans-serif;margin:2em;max-width:60em}}table{{border-collapse:collapse}}\
 th,td{{border:1px solid #ccc;padding:.3em .6em;text-align:left}}figure{{display:inline-block;margin:1em}}</style>\n\
 </head><body>\n<h1>Daylight report</h1>\n<p>Fractions are 0&ndash;1; sDA and ASE follow IES LM-83-12 \
-(8:00&ndash;18:00 local standard time unless changed), without operable shading. Per-sensor values \
+(8:00&ndash;18:00 local standard time unless changed); operable shading as the shading row says. Per-sensor values \
 are in sensors.csv, hourly illuminance in hourly.csv.</p>\n<table>\n{rows}</table>\n{figures}</body></html>\n"
     )
 }
