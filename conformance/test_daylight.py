@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import render_reference as rr
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RADIANCE_BIN = ROOT / ".venv/lib/python3.11/site-packages/pyradiance/bin"
@@ -53,13 +55,6 @@ sky_glow source sky 0 0 4 0 0 1 180
 """
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = f"{RADIANCE_BIN}:{e.get('PATH', '')}"
-    e["RAYPATH"] = str(RADIANCE_LIB)
-    return e
-
-
 def tool(name):
     if not (RADIANCE_BIN / name).exists():
         pytest.skip(f"Radiance {name} not installed in .venv (pyradiance)")
@@ -67,7 +62,7 @@ def tool(name):
 
 
 def sh(args, cwd, stdin=None, timeout=600):
-    p = subprocess.run([str(a) for a in args], cwd=cwd, env=env(), input=stdin, capture_output=True,
+    p = subprocess.run([str(a) for a in args], cwd=cwd, env=rr.radiance_env(), input=stdin, capture_output=True,
                        timeout=timeout)
     assert p.returncode == 0, f"{args[0]}: {p.stderr.decode(errors='replace')}"
     return p.stdout

@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import render_reference as rr
+
 from pictures import read_pfm, set_rgb_variant
 
 HERE = Path(__file__).resolve().parent
@@ -74,13 +76,6 @@ VIEW = ["-vtv", "-vp", "0", "-6", "0.6", "-vd", "0", "1", "-0.1", "-vu", "0", "0
 SIZE = 64
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = f"{RADIANCE_BIN}:{e.get('PATH', '')}"
-    e["RAYPATH"] = f"{RADIANCE_LIB}:."
-    return e
-
-
 def tool(name):
     if not (RADIANCE_BIN / name).exists():
         pytest.skip(f"Radiance {name} not installed in .venv (pyradiance)")
@@ -112,11 +107,11 @@ def irradiance(candela_bin, tmp_path_factory):
     (d / "env.rad").write_text(
         f"void colorpict envmap\n7 red green blue {MAP} latlong.cal map_u map_v\n0\n0\n"
         "envmap glow env_glow\n0\n0\n4 1 1 1 0\nenv_glow source sky\n0\n0\n4 0 0 1 360\n")
-    octree = subprocess.run([tool("oconv"), "env.rad"], cwd=d, env=env(), capture_output=True, check=True).stdout
+    octree = subprocess.run([tool("oconv"), "env.rad"], cwd=d, env=rr.radiance_env(), capture_output=True, check=True).stdout
     (d / "env.oct").write_bytes(octree)
     rays = "".join(f"0 0 0 {x} {y} {z}\n" for x, y, z in NORMALS)
     p = subprocess.run([tool("rtrace"), "-h", "-I", "-ab", "1", "-aa", "0", "-ad", "262144", "-lw", "1e-8",
-                        "env.oct"], cwd=d, env=env(), input=rays.encode(), capture_output=True, check=True)
+                        "env.oct"], cwd=d, env=rr.radiance_env(), input=rays.encode(), capture_output=True, check=True)
     rad = np.array(p.stdout.split(), float).reshape(-1, 3) @ np.array([47.435, 119.93, 11.635])
     (d / "empty.mgf").write_text("# nothing but the environment\n")
     p = subprocess.run([str(candela_bin), "trace", str(d / "empty.mgf"), "--env", str(MAP), "-I", "--lux",

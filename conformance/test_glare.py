@@ -36,6 +36,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import render_reference as rr
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RADIANCE_BIN = ROOT / ".venv/lib/python3.11/site-packages/pyradiance/bin"
@@ -47,13 +49,6 @@ SIZE = 300
 RESULTS: list[str] = []
 
 
-def radiance_env():
-    env = dict(os.environ)
-    env["PATH"] = f"{RADIANCE_BIN}:{env.get('PATH', '')}"
-    env["RAYPATH"] = str(RADIANCE_LIB)
-    return env
-
-
 def tool(name):
     path = RADIANCE_BIN / name
     if not path.exists():
@@ -62,7 +57,7 @@ def tool(name):
 
 
 def sh(args, cwd, stdout=None, timeout=300):
-    p = subprocess.run([str(a) for a in args], cwd=cwd, env=radiance_env(), stdout=stdout or subprocess.PIPE,
+    p = subprocess.run([str(a) for a in args], cwd=cwd, env=rr.radiance_env(), stdout=stdout or subprocess.PIPE,
                        stderr=subprocess.PIPE, timeout=timeout)
     assert p.returncode == 0, f"{args[0]}: {p.stderr.decode(errors='replace')}"
     return p

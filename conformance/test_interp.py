@@ -36,6 +36,18 @@ def moved(view, dx):
     return v
 
 
+def rpict_pair(view, dxs, work, env, octree, extra):
+    """rpict pictures with depth files at the view moved sideways by each of `dxs`: the
+    arguments `candela interp` and pinterp take (PIC1 Z1 PIC2 Z2 ...)."""
+    inputs = []
+    for k, dx in enumerate(dxs):
+        pic, zbf = work / f"p{k}.hdr", work / f"p{k}.zbf"
+        rr.sh(["rpict", *moved(view, dx), "-x", X, "-y", Y, "-pj", "0", "-ps", "1", "-ab", "1", *extra,
+               "-dj", "0", "-z", str(zbf), "-o", str(pic), octree], work, env)
+        inputs += [str(pic), str(zbf)]
+    return inputs
+
+
 def lum(rgb):
     return rgb @ np.array([0.265, 0.670, 0.065])
 
@@ -47,12 +59,7 @@ def test_interp_matches_pinterp(candela_bin, name):
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         octree, _ = rr.build_octree(name, work, env)
-        inputs = []
-        for k, dx in enumerate([-0.15, 0.15]):
-            pic, zbf = work / f"p{k}.hdr", work / f"p{k}.zbf"
-            rr.sh(["rpict", *moved(view, dx), "-x", X, "-y", Y, "-pj", "0", "-ps", "1", "-ab", "1",
-                   "-ad", "64", "-dj", "0", "-z", str(zbf), "-o", str(pic), octree], work, env)
-            inputs += [str(pic), str(zbf)]
+        inputs = rpict_pair(view, [-0.15, 0.15], work, env, octree, ["-ad", "64"])
         (work / "ref.hdr").write_bytes(
             rr.sh(["pinterp", *view, "-x", X, "-y", Y, "-f0", *inputs], work, env))
         for fill, out in (("none", "ours.hdr"), ("background", "filled.hdr")):
@@ -90,11 +97,7 @@ def test_motion_blur_matches_averaged_renders(candela_bin, name):
         work = Path(tmp)
         octree, _ = rr.build_octree(name, work, env)
         rp = ["-x", X, "-y", Y, "-pj", "0", "-ps", "1", "-ab", "1", "-ad", "256", "-dj", "0"]
-        inputs = []
-        for k, dx in enumerate([-0.15, 0.15]):
-            pic, zbf = work / f"p{k}.hdr", work / f"p{k}.zbf"
-            rr.sh(["rpict", *moved(view, dx), *rp, "-z", str(zbf), "-o", str(pic), octree], work, env)
-            inputs += [str(pic), str(zbf)]
+        inputs = rpict_pair(view, [-0.15, 0.15], work, env, octree, ["-ad", "256"])
         truth = None
         for k in range(n):
             dx = -0.1 + 0.2 * (k + 0.5) / n
@@ -128,12 +131,7 @@ def test_rendered_holes_match_a_direct_render(candela_bin):
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         octree, _ = rr.build_octree(name, work, env)
-        inputs = []
-        for k, dx in enumerate([-0.4, 0.4]):
-            pic, zbf = work / f"p{k}.hdr", work / f"p{k}.zbf"
-            rr.sh(["rpict", *moved(view, dx), "-x", X, "-y", Y, "-pj", "0", "-ps", "1", "-ab", "1",
-                   "-ad", "64", "-dj", "0", "-z", str(zbf), "-o", str(pic), octree], work, env)
-            inputs += [str(pic), str(zbf)]
+        inputs = rpict_pair(view, [-0.4, 0.4], work, env, octree, ["-ad", "64"])
         holes_only = work / "holes.hdr"
         r = subprocess.run([str(candela_bin), "interp", *view, "-x", X, "-y", Y, "--fill", "none",
                             "-o", str(holes_only), *inputs], capture_output=True, text=True)
