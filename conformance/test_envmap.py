@@ -22,7 +22,6 @@ the zenith.
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 
