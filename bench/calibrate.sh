@@ -17,17 +17,8 @@
 # times a prebuilt binary instead of building one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ -z "${CANDELA_BIN:-}" ]; then
-    cargo build --release -q -p candela-cli --bin candela
-fi
-if [ ! -x .venv/bin/python ]; then
-    python3 -m venv .venv
-    .venv/bin/python -m pip install -q -r conformance/requirements.txt
-fi
-PY=$PWD/.venv/bin/python
-RAD=$("$PY" -c 'import pyradiance,os;print(os.path.dirname(pyradiance.__file__))')/bin
-export PATH="$RAD:$PATH" RAYPATH="$RAD/../lib"
-CANDELA=$(realpath "${CANDELA_BIN:-${CARGO_TARGET_DIR:-$PWD/target}/release/candela}")
+. bench/common.sh
+bench_env
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 cd "$WORK"

@@ -41,6 +41,6 @@ bench_env() {
     local rad
     rad=$("$PY" -c 'import pyradiance,os;print(os.path.dirname(pyradiance.__file__))')/bin
     export PATH="$rad:$PATH" RAYPATH="$rad/../lib"
-    CANDELA=${CANDELA_BIN:-${CARGO_TARGET_DIR:-$PWD/target}/release/candela}
+    CANDELA=$(realpath "${CANDELA_BIN:-${CARGO_TARGET_DIR:-$PWD/target}/release/candela}")
     CONF=$PWD/conformance
 }

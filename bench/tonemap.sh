@@ -23,18 +23,8 @@
 # times a prebuilt binary instead of building one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# CANDELA_BIN=path times a prebuilt binary (as in the conformance suite).
-if [ -z "${CANDELA_BIN:-}" ]; then
-    cargo build --release -q -p candela-cli --bin candela
-fi
-if [ ! -x .venv/bin/python ]; then
-    python3 -m venv .venv
-    .venv/bin/python -m pip install -q -r conformance/requirements.txt
-fi
-PY=$PWD/.venv/bin/python
-RAD=$("$PY" -c 'import pyradiance,os;print(os.path.dirname(pyradiance.__file__))')/bin
-export PATH="$RAD:$PATH" RAYPATH="$RAD/../lib"
-CANDELA=${CANDELA_BIN:-${CARGO_TARGET_DIR:-$PWD/target}/release/candela}
+. bench/common.sh
+bench_env
 SCENES=$PWD/conformance/scenes
 INPUTS=$PWD/bench/inputs
 WORK=$(mktemp -d)
