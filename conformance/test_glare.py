@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -158,7 +159,8 @@ def evalglare_result(path: Path, view_words, extra=()):
 
 
 def candela_result(candela_bin, path: Path, view_words, extra=()):
-    out = path.with_suffix(f".{abs(hash((tuple(view_words), tuple(extra))))}.json")
+    # Beside nothing of the source tree: the photograph lives in conformance/glare.
+    out = Path(tempfile.mkdtemp(prefix="glare_")) / "report.json"
     args = [candela_bin, "glare", *extra, *view_words, "--json", out, path]
     p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300)
     assert "panicked" not in p.stderr, p.stderr
