@@ -27,7 +27,7 @@ For each scene (the demo office, bench/scenes/lamp_room, conformance's skylit_ro
    no -ps/-pt adaptive sampling for the MEDIUM settings, so one method serves both).
 3. candela (--space srgb --bounces 10, all cores): the sample count is doubled until the
    picture's errors are no larger than the peer's, then bisected three times; raw (the
-   headline) and --denoise separately. Each sample count is rendered with seeds 1 and 2: its
+   headline), --denoise and the irradiance cache (CANDELA_AMBIENT options) separately. Each sample count is rendered with seeds 1 and 2: its
    errors are the RMS over the two (candela's expected error, not one lucky draw), its times
    their mean. Every time includes loading the scene (candela: MGF parse and BVH build;
    rpict: the octree, built once beforehand and not timed; Mitsuba: load_dict).
@@ -102,6 +102,12 @@ MATCH = os.environ.get("MATCH", "both")
 FLOOR = float(os.environ.get("FLOOR", "") or 0.1)
 CANDELA = os.environ.get("CANDELA", str(ROOT / "target/release/candela"))
 SEEDS = [int(v) for v in (os.environ.get("SEEDS") or "1,2").split(",")]
+# candela's modes: plain path tracing (the headline), denoised, and with the irradiance cache
+# (CANDELA_AMBIENT: the ambient options; -ab 9 keeps the ten bounces of the other modes).
+CANDELA_AMBIENT = shlex.split(os.environ.get("CANDELA_AMBIENT")
+                              or "-aa 0.1 -ad 512 -as 128 -ar 256 -ab 9")
+MODE_ARGS = {"raw": [], "denoised": ["--denoise"], "cached": CANDELA_AMBIENT}
+MODES = [m for m in (os.environ.get("MODES") or "raw,denoised,cached").split(",") if m]
 
 # The reference's and radiance-pt's rpict settings (conformance/render_reference.py's, with -ab
 # and -ad from the environment): no ambient cache, no thresholds, jittered area-source
@@ -542,13 +548,11 @@ def mitsuba_worker(desc_path, out_path):
 
 # ---------------------------------------------------------------- one scene
 
-def candela_cmd(s, work, x, y, spp, out, denoise, seed="S"):
+def candela_cmd(s, work, x, y, spp, out, mode, seed="S"):
     cmd = [CANDELA, "render", s["mgf"], "-o", str(out), "-vf", "bench.vf",
            "-x", str(x), "-y", str(y), "--spp", str(spp), "--seed", str(seed),
            "--bounces", str(BOUNCES), "--space", "srgb", "-q", *s.get("candela_sky", [])]
-    if denoise:
-        cmd.append("--denoise")
-    return cmd
+    return cmd + MODE_ARGS[mode]
 
 
 def fmt_ratio(a, b):
@@ -728,16 +732,16 @@ def bench_scene(name, keep, summary):
         # 3. candela
         memo = {}
 
-        def cand(spp, denoise):
+        def cand(spp, mode):
             """candela at spp samples: wall and CPU seconds (means over the seeds) and errors
             (bias: mean; the RMS errors: RMS over the seeds, i.e. the expected error rather
             than one lucky draw)."""
-            key = (spp, denoise)
+            key = (spp, mode)
             if key not in memo:
                 walls, cpus, errs = [], [], []
                 for seed in SEEDS:
-                    out = f"c_{'d' if denoise else 'r'}{spp}_s{seed}.hdr"
-                    cmd = candela_cmd(s, work, x, y, spp, out, denoise, seed)
+                    out = f"c_{mode[0]}{spp}_s{seed}.hdr"
+                    cmd = candela_cmd(s, work, x, y, spp, out, mode, seed)
                     env_c = dict(os.environ, RAYON_NUM_THREADS=str(NCORES))
                     with Timer() as t:
                         p = subprocess.run(cmd, cwd=work, env=env_c, capture_output=True, text=True)
@@ -749,20 +753,20 @@ def bench_scene(name, keep, summary):
                 e = {k: float(np.mean([v[k] for v in errs])) if k == "bias"
                      else float(np.sqrt(np.mean([v[k] ** 2 for v in errs]))) for k in errs[0]}
                 memo[key] = (float(np.mean(walls)), float(np.mean(cpus)), e)
-                print(f"  candela {'denoised' if denoise else 'raw':8} {spp:5d} spp {memo[key][0]:8.2f} s "
+                print(f"  candela {mode:8} {spp:5d} spp {memo[key][0]:8.2f} s "
                       f"wall {memo[key][1]:8.2f} CPU-s  {describe(e)}", flush=True)
             return memo[key]
 
-        print(f"candela: {shlex.join(candela_cmd(s, work, x, y, 'N', 'c.hdr', False))} "
-              f"[--denoise], S = {', '.join(map(str, SEEDS))} (errors: RMS over the seeds; "
-              f"times: their mean)")
-        for denoise in (False, True):
-            mode = "denoised" if denoise else "raw"
+        print(f"candela: {shlex.join(candela_cmd(s, work, x, y, 'N', 'c.hdr', 'raw'))} "
+              f"[--denoise | {shlex.join(CANDELA_AMBIENT)}], S = {', '.join(map(str, SEEDS))} "
+              f"(errors: RMS over the seeds; times: their mean)")
+        at_error = {}
+        for mode in MODES:
             for pname, family, label, pwall, pcpu, perr, _ in peers:
                 found, lo = None, 0
                 spp = 1
                 while spp <= MAX_SPP:
-                    if reaches(cand(spp, denoise)[2], perr):
+                    if reaches(cand(spp, mode)[2], perr):
                         found = spp
                         break
                     lo, spp = spp, spp * 2
@@ -772,24 +776,34 @@ def bench_scene(name, keep, summary):
                         mid = (lo + hi) // 2
                         if mid <= lo:
                             break
-                        if reaches(cand(mid, denoise)[2], perr):
+                        if reaches(cand(mid, mode)[2], perr):
                             hi = found = mid
                         else:
                             lo = mid
                 target = "(target >= 3x vs Radiance)" if family == "Radiance" else "(target >= 1x vs Mitsuba)"
                 if found:
-                    cw, cc, ce = cand(found, denoise)
+                    cw, cc, ce = cand(found, mode)
+                    at_error[(mode, pname)] = (cw, cc)
                     line = (f"equal-error ratio ({mode}) vs {pname} on {name}: {label} {pwall:.2f} s "
                             f"wall, {pcpu:.2f} CPU-s / candela {found} spp {cw:.2f} s wall, "
                             f"{cc:.2f} CPU-s [pixel {ce['pixel']:.3f} vs {perr['pixel']:.3f}, block "
                             f"{ce['block']:.3f} vs {perr['block']:.3f}] = {fmt_ratio(pwall, cw)} wall, "
                             f"{fmt_ratio(pcpu, cc)} per core {target}")
                 else:
-                    ce = cand(lo, denoise)[2]
+                    ce = cand(lo, mode)[2]
                     line = (f"equal-error ratio ({mode}) vs {pname} on {name}: candela did not "
                             f"reach {label}'s error within {MAX_SPP} spp [at {lo} spp: pixel "
                             f"{ce['pixel']:.3f} vs {perr['pixel']:.3f}, block {ce['block']:.3f} vs "
                             f"{perr['block']:.3f}] {target}")
+                print(line, flush=True)
+                summary.append(line)
+        # The cache against candela's own path tracing, at each peer's error.
+        for pname, *_ in peers:
+            if ("raw", pname) in at_error and ("cached", pname) in at_error:
+                (rw, rc), (cw, cc) = at_error[("raw", pname)], at_error[("cached", pname)]
+                line = (f"cache vs path tracing on {name} at {pname}'s error: candela raw {rw:.2f} s / "
+                        f"cached {cw:.2f} s = {fmt_ratio(rw, cw)} wall, {fmt_ratio(rc, cc)} per core "
+                        f"(target >= 2x)")
                 print(line, flush=True)
                 summary.append(line)
         if keep:
@@ -828,8 +842,12 @@ def main():
     for line in summary:
         if "(denoised)" in line:
             print("  " + line)
+    print("irradiance cache (candela " + shlex.join(CANDELA_AMBIENT) + "):")
     for line in summary:
-        if "(raw)" not in line and "(denoised)" not in line:
+        if "(cached)" in line or line.startswith("cache vs"):
+            print("  " + line)
+    for line in summary:
+        if not any(k in line for k in ("(raw)", "(denoised)", "(cached)", "cache vs")):
             print("  " + line)
 
 

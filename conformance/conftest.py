@@ -168,6 +168,10 @@ def pytest_terminal_summary(terminalreporter):
             terminalreporter.section("render: candela against Radiance references")
             for line in mod.pytest_terminal_summary_lines():
                 terminalreporter.write_line(line)
+        if name.endswith("test_ambient") and getattr(mod, "RESULTS", None):
+            terminalreporter.section("irradiance cache: candela against Radiance references")
+            for line in mod.pytest_terminal_summary_lines():
+                terminalreporter.write_line(line)
         if name.endswith("test_mitsuba") and getattr(mod, "RESULTS", None):
             terminalreporter.section("render: candela against Mitsuba 3 (App. C room)")
             for line in mod.pytest_terminal_summary_lines():

@@ -53,7 +53,7 @@ enum DemoKind {
 
 /// Run the demo.
 pub fn run(args: DemoArgs) -> Result<()> {
-    match args.which {
+    let office = match args.which {
         None => crate::demo_office::run(&args.out, &crate::demo_office::OfficeSettings::default()),
         Some(DemoKind::Office {
             x,
@@ -71,8 +71,45 @@ pub fn run(args: DemoArgs) -> Result<()> {
                 grid_spp,
             },
         ),
-        Some(DemoKind::Colour) => colour(&args.out),
+        Some(DemoKind::Colour) => return colour(&args.out),
+    };
+    office?;
+    gain_map_jpeg(&args.out)
+}
+
+/// out/demo.jpg: a gain-map JPEG (ISO 21496-1, hdrgm XMP, MPF) whose SDR base is
+/// out/demo.png and whose gain map restores out/demo.hdr on HDR screens (SDR white
+/// 203 cd/m², ITU-R BT.2408).
+fn gain_map_jpeg(out: &std::path::Path) -> Result<()> {
+    use candela_display::gainmap::{self, GainMapOptions};
+    let hdr = candela_image::io::read(&out.join("demo.hdr"))?.image;
+    let png = candela_image::io::read(&out.join("demo.png"))?.image;
+    if png.channels() != candela_image::Channels::Rgb
+        || (png.width(), png.height()) != (hdr.width(), hdr.height())
+    {
+        anyhow::bail!("out/demo.png does not match out/demo.hdr");
     }
+    let table = candela_image::ldr::Srgb8::new();
+    let mut codes = vec![0u8; png.data().len()];
+    table.encode_row(png.data(), &mut codes);
+    let opts = GainMapOptions::default();
+    let rel = gainmap::hdr_relative(&hdr, opts.sdr_white)?;
+    let enc = gainmap::encode_with_sdr(
+        &rel,
+        &codes,
+        hdr.width(),
+        hdr.height(),
+        &opts,
+        gainmap::SdrOperator::HistogramHuman.describe(),
+    )?;
+    let path = out.join("demo.jpg");
+    candela_image::io::write_bytes(&path, &enc.bytes)?;
+    eprintln!(
+        "wrote {} (gain-map JPEG: demo.png as the SDR base, up to {:.1} stops of HDR headroom)",
+        path.display(),
+        enc.metadata.hdr_capacity_max
+    );
+    Ok(())
 }
 
 fn colour(out: &std::path::Path) -> Result<()> {

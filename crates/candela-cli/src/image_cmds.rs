@@ -70,6 +70,38 @@ pub struct ConvertArgs {
     /// or a Radiance macbethcal .cal file): tone curves, then the colour matrix.
     #[arg(long)]
     calibration: Option<PathBuf>,
+    /// Write a gain-map JPEG (ISO 21496-1 + Adobe hdrgm XMP + MPF): an SDR base that
+    /// every viewer shows and a gain map that restores the HDR on HDR screens.
+    #[arg(long)]
+    gain_map: bool,
+    /// SDR base of --gain-map: histogram, human, reinhard, reinhard-local, drago, durand.
+    #[arg(long, default_value = "histogram")]
+    op: String,
+    /// Gain-map channels, 1 (luminance) or 3 (per colour).
+    #[arg(long, default_value_t = 3)]
+    gain_map_channels: u8,
+    /// Gain-map downscale factor (1: full resolution).
+    #[arg(long, default_value_t = 1)]
+    gain_map_scale: u32,
+    /// Gamma of the stored gain-map values.
+    #[arg(long, default_value_t = 1.0)]
+    gain_map_gamma: f64,
+    /// Largest boost over the SDR base, in stops (brighter pixels clip).
+    #[arg(long, default_value_t = candela_display::gainmap::MAX_BOOST_STOPS)]
+    max_boost: f64,
+    /// cd/m² of SDR white (HDR value 1.0) for gain-map output (ITU-R BT.2408: 203).
+    #[arg(long, default_value_t = candela_image::ldr::gainmap::SDR_WHITE_BT2408)]
+    sdr_white: f64,
+    /// Reading a gain-map JPEG: the display headroom in stops (default: the file's
+    /// maximum, the full HDR rendition; 0 gives the SDR base).
+    #[arg(long)]
+    headroom: Option<f64>,
+    /// Write a 16-bit HDR PNG with a cICP chunk: pq (absolute cd/m²) or hlg.
+    #[arg(long, value_parser = ["pq", "hlg"])]
+    hdr: Option<String>,
+    /// Peak luminance in cd/m² of --hdr output; brighter pixels are scaled down to it.
+    #[arg(long, default_value_t = 1000.0)]
+    peak: f64,
 }
 
 /// Options of `candela compare`.
@@ -136,10 +168,43 @@ pub fn info(args: InfoArgs) -> Result<()> {
     Ok(())
 }
 
+/// The gain-map metadata of a JPEG file, when it has one, as JSON.
+fn gain_map_json(path: &std::path::Path) -> Option<serde_json::Value> {
+    use candela_image::ldr::gainmap;
+    if path == std::path::Path::new("-") {
+        return None;
+    }
+    let bytes = std::fs::read(path).ok()?;
+    if candela_image::ldr::detect(&bytes) != Some(candela_image::ldr::LdrFormat::Jpeg) {
+        return None;
+    }
+    Some(match gainmap::parse(&bytes) {
+        Ok(None) => return None,
+        Ok(Some(f)) => {
+            let i = f.info;
+            let m = i.metadata;
+            json!({
+                "source": format!("{:?}", i.source),
+                "iso_21496_1": i.has_iso, "xmp_hdrgm": i.has_xmp,
+                "located_by": format!("{:?}", i.locator),
+                "offset": i.offset, "length": i.length,
+                "gain_map_min_log2": m.gain_map_min, "gain_map_max_log2": m.gain_map_max,
+                "gamma": m.gamma, "offset_sdr": m.offset_sdr, "offset_hdr": m.offset_hdr,
+                "hdr_capacity_min_log2": m.hdr_capacity_min, "hdr_capacity_max_log2": m.hdr_capacity_max,
+                "multichannel": m.multichannel, "use_base_colour_space": m.use_base_colour_space,
+                "sdr_white_cd_m2": i.sdr_white, "sdr_white_recorded": i.sdr_white_recorded,
+                "note": f.note,
+            })
+        }
+        Err(e) => json!({"error": e.to_string()}),
+    })
+}
+
 fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
     let d = io::read(path)?;
     let img = &d.image;
     let s = stats::stats(img)?;
+    let gain_map = gain_map_json(path);
     if as_json {
         println!(
             "{}",
@@ -160,6 +225,7 @@ fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
                 "dynamic_range_stops": s.dynamic_range_stops,
                 "out_of_srgb_gamut_percent": s.out_of_srgb_gamut_percent,
                 "header": img.header,
+                "gain_map": gain_map,
             })
         );
         return Ok(());
@@ -199,6 +265,14 @@ fn info_one(path: &std::path::Path, as_json: bool) -> Result<()> {
         "  out of sRGB    {:.3} % of pixels",
         s.out_of_srgb_gamut_percent
     );
+    if let Some(g) = &gain_map {
+        println!("  gain map");
+        if let Some(map) = g.as_object() {
+            for (k, v) in map {
+                println!("    {k:<24} {v}");
+            }
+        }
+    }
     if !img.header.is_empty() {
         println!("  header");
         for h in &img.header {
@@ -232,11 +306,20 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
     };
     let argv: Vec<String> = std::env::args().collect();
     let provenance = argv.join(" ");
+    if args.gain_map && args.hdr.is_some() {
+        bail!("--gain-map writes a JPEG and --hdr a PNG: choose one");
+    }
     let mut spec = WriteSpec::for_path(
         &args.output,
         args.format.as_deref(),
         args.compression.as_deref(),
     )?;
+    if args.gain_map && spec.format != Format::Jpeg {
+        bail!("--gain-map writes a JPEG: name the output .jpg");
+    }
+    if args.hdr.is_some() && spec.format != Format::Png {
+        bail!("--hdr writes a 16-bit PNG with cICP: name the output .png");
+    }
     spec.auto_exposure = args.auto_exposure;
     spec.quality = args.quality;
     let adaptation = if args.absolute {
@@ -266,7 +349,11 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         Some(path) => Some(crate::calibrate_cmds::load_correction(path)?),
         None => None,
     };
-    if spec.format == Format::Radiance && starts_radiance && calibration.is_none() {
+    if spec.format == Format::Radiance
+        && starts_radiance
+        && calibration.is_none()
+        && args.headroom.is_none()
+    {
         let edit = StreamEdit {
             exposure: factor.unwrap_or(1.0),
             target,
@@ -294,8 +381,18 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
     input
         .read_to_end(&mut bytes)
         .with_context(|| format!("cannot read {}", args.input.display()))?;
-    let d = io::decode(&bytes).map_err(|e| e.in_file(&args.input))?;
-    let mut img: Image = d.image;
+    let mut img: Image = match args.headroom {
+        Some(h) => {
+            candela_image::ldr::gainmap::decode_hdr(&bytes, Some(h))
+                .map_err(|e| e.in_file(&args.input))?
+                .0
+        }
+        None => {
+            io::decode(&bytes)
+                .map_err(|e| e.in_file(&args.input))?
+                .image
+        }
+    };
     if let Some((corr, space)) = &calibration {
         corr.apply_image(&mut img)?;
         if let Some(space) = space {
@@ -312,9 +409,61 @@ pub fn convert(args: ConvertArgs) -> Result<()> {
         img.convert_colorimetry_with(t, adaptation)?;
     }
     img.header.push(provenance);
+    if args.gain_map {
+        let (exif, xmp) = user_metadata(&bytes);
+        let opts = candela_display::gainmap::GainMapOptions {
+            quality: args.quality.unwrap_or(95),
+            map_quality: args.quality.unwrap_or(95),
+            channels: args.gain_map_channels,
+            scale: args.gain_map_scale,
+            gamma: args.gain_map_gamma,
+            sdr_white: args.sdr_white,
+            operator: candela_display::gainmap::SdrOperator::by_name(&args.op)?,
+            max_boost_stops: args.max_boost,
+            exif,
+            xmp,
+            ..Default::default()
+        };
+        let enc = candela_display::gainmap::encode(&img, &opts)
+            .with_context(|| format!("cannot make a gain-map JPEG of {}", args.input.display()))?;
+        io::write_bytes(&args.output, &enc.bytes)
+            .with_context(|| format!("cannot write {}", args.output.display()))?;
+        return Ok(());
+    }
+    if let Some(t) = &args.hdr {
+        use candela_display::hdr_png::{self, HdrTransfer};
+        let transfer = if t == "pq" {
+            HdrTransfer::Pq
+        } else {
+            HdrTransfer::Hlg
+        };
+        let png = hdr_png::encode(&img, transfer, args.peak)
+            .with_context(|| format!("cannot make an HDR PNG of {}", args.input.display()))?;
+        io::write_bytes(&args.output, &png)
+            .with_context(|| format!("cannot write {}", args.output.display()))?;
+        return Ok(());
+    }
     io::write(&args.output, &img, &spec)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     Ok(())
+}
+
+/// The Exif payload and XMP packet of a JPEG input, kept in a gain-map JPEG made of it.
+fn user_metadata(bytes: &[u8]) -> (Option<Vec<u8>>, Option<String>) {
+    use candela_image::ldr::gainmap::container;
+    if candela_image::ldr::detect(bytes) != Some(candela_image::ldr::LdrFormat::Jpeg) {
+        return (None, None);
+    }
+    let Ok(segs) = container::segments(bytes, 0) else {
+        return (None, None);
+    };
+    let b = container::blocks(bytes, &segs);
+    (
+        b.exif.map(|e| e.1),
+        b.xmp
+            .first()
+            .map(|x| String::from_utf8_lossy(&x.1).into_owned()),
+    )
 }
 
 fn open_input(path: &std::path::Path) -> Result<Box<dyn BufRead>> {

@@ -3,6 +3,7 @@
 //! A thin layer over the library crates: each subcommand parses its flags, calls the
 //! library, and prints or writes the result.
 
+mod ambient_opts;
 mod animate_cmd;
 mod calibrate_cmds;
 mod chart;
@@ -21,6 +22,7 @@ mod photo_cmds;
 mod probe_cmd;
 mod render_cmds;
 mod scene_cmds;
+mod stitch_cmd;
 mod tonemap_cmds;
 
 use clap::{Parser, Subcommand};
@@ -69,6 +71,8 @@ enum Command {
     /// Render an MGF scene to an HDR picture in physical units (path tracing, IES
     /// luminaires, CIE sky; Radiance view options).
     Render(render_cmds::RenderArgs),
+    /// Put the strips of `render --tile I/N` back into the whole picture.
+    Stitch(stitch_cmd::StitchArgs),
     /// Radiance or irradiance at points read from standard input (like rtrace).
     Trace(render_cmds::TraceArgs),
     /// A new view from pictures with depth files, as pinterp (in-between frames, views
@@ -105,7 +109,9 @@ fn restore_default_sigpipe() {
 
 fn main() {
     restore_default_sigpipe();
-    let cli = Cli::parse_from(render_cmds::gather_view_options(std::env::args().collect()));
+    let cli = Cli::parse_from(ambient_opts::gather(render_cmds::gather_view_options(
+        std::env::args().collect(),
+    )));
     let result = match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Color(cmd) => color::run(cmd),
@@ -125,6 +131,7 @@ fn main() {
         Command::Sky(args) => scene_cmds::run_sky(args),
         Command::Mgf(cmd) => mgf_cmds::run(cmd),
         Command::Render(args) => render_cmds::run_render(args),
+        Command::Stitch(args) => stitch_cmd::run(args),
         Command::Trace(args) => render_cmds::run_trace(args),
         Command::Interp(args) => interp_cmd::run(args),
         Command::Glare(args) => glare_cmd::run(args),

@@ -347,6 +347,8 @@ primaries with a D65 white, absolute colorimetry. Ctrl-C stops early and writes 
 pub struct RenderArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
+    #[command(flatten)]
+    pub ambient: crate::ambient_opts::AmbientArgs,
     /// Output picture (.hdr, .exr, .pfm, .tif, ...). Float formats keep colours outside
     /// the output primaries (negative components); RGBE cannot and clips them.
     #[arg(short, long)]
@@ -402,6 +404,11 @@ pub struct RenderArgs {
     /// Quiet: no progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Render only strip I of N (rows split evenly, 1-based) into OUT, for rendering
+    /// one picture on several machines; `candela stitch` puts the strips together,
+    /// bit-identical to the picture rendered at once with the same seed.
+    #[arg(long, value_name = "I/N")]
+    pub tile: Option<String>,
     #[arg(long = "view-words", hide = true, default_value = "")]
     pub view_words: String,
 }
@@ -434,9 +441,10 @@ pub struct RenderSummary {
 }
 
 /// Renders with a progress bar; shared by `render` and the demo.
-pub fn render_with_progress(
+pub fn render_with_progress_cached(
     scene: &Scene,
     opts: &RenderOptions,
+    cache: Option<&candela_render::integrator::CachedIndirect>,
     quiet: bool,
 ) -> Result<RenderSummary> {
     let t0 = Instant::now();
@@ -462,12 +470,57 @@ pub fn render_with_progress(
             p.pass
         ));
     };
-    let r = candela_render::render(scene, opts, &STOP, &progress)?;
+    let r = match cache {
+        Some(c) => candela_render::render::render_cached(scene, opts, c, &STOP, &progress)?,
+        None => candela_render::render(scene, opts, &STOP, &progress)?,
+    };
     bar.finish_and_clear();
     Ok(RenderSummary {
         rendered: r,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// As [`render_with_progress_cached`] without a cache.
+pub fn render_with_progress(
+    scene: &Scene,
+    opts: &RenderOptions,
+    quiet: bool,
+) -> Result<RenderSummary> {
+    render_with_progress_cached(scene, opts, None, quiet)
+}
+
+/// Places irradiance-cache records for the view of `opts` (reading and writing the
+/// ambient file), then renders with the cache.
+fn render_ambient(
+    scene: &Scene,
+    opts: &mut RenderOptions,
+    amb: &crate::ambient_opts::AmbientArgs,
+    quiet: bool,
+) -> Result<(RenderSummary, crate::ambient_opts::AmbientRun)> {
+    use candela_render::ambient::placement::view_sites;
+    let params = amb.params(opts.settings.max_bounces)?;
+    opts.settings = amb.settings(scene, &params);
+    let mut run = crate::ambient_opts::AmbientRun::start(amb, scene, params, quiet)?;
+    catch_interrupt();
+    let t0 = Instant::now();
+    let proj = opts.view.projection()?;
+    let levels = view_sites(scene, &proj, opts.width, opts.height, opts.seed);
+    run.place(scene, &levels, &opts.settings, &STOP, quiet);
+    let ctx = run.context(scene, opts.seed);
+    let mut s = render_with_progress_cached(scene, opts, Some(&ctx), quiet)?;
+    s.seconds = t0.elapsed().as_secs_f64();
+    let misses = ctx.misses.load(Ordering::Relaxed);
+    drop(ctx);
+    if let Some(n) = run.save()? {
+        if !quiet {
+            eprintln!("ambient file: {n} records written");
+        }
+    }
+    if !quiet {
+        eprintln!("{}", run.summary(misses));
+    }
+    Ok((s, run))
 }
 
 /// A byte count with an optional K, M, G or T suffix (powers of 1024; `B`, `iB`
@@ -553,6 +606,9 @@ fn pixels_with_negative_components(img: &Image) -> usize {
 
 /// Runs `candela render`.
 pub fn run_render(a: RenderArgs) -> Result<()> {
+    if let Some(tile) = &a.tile {
+        return run_tile(&a, tile);
+    }
     if a.spectral {
         return run_spectral(a);
     }
@@ -564,9 +620,18 @@ pub fn run_render(a: RenderArgs) -> Result<()> {
     }
     let spec = WriteSpec::for_path(&a.output, None, None)?;
     check_depth_target(a.depth.as_deref())?;
-    let s = render_with_progress(&scene, &opts, a.quiet)?;
+    let mut opts = opts;
+    let (s, ambient) = if a.ambient.enabled() {
+        let (s, run) = render_ambient(&scene, &mut opts, &a.ambient, a.quiet)?;
+        (s, Some(run))
+    } else {
+        (render_with_progress(&scene, &opts, a.quiet)?, None)
+    };
     let mut img = s.rendered.image.clone();
     img.header.push(provenance("render", &a.scene, &opts));
+    if let Some(run) = &ambient {
+        img.header.push(run.header_line());
+    }
     if let Some(raw) = &s.rendered.raw {
         let mut raw = raw.clone();
         raw.header = img.header.clone();
@@ -616,6 +681,9 @@ fn run_spectral(a: RenderArgs) -> Result<()> {
     use candela_render::spectral::render_spectral;
     if a.denoise {
         bail!("--spectral renders the reference without filtering; leave out --denoise");
+    }
+    if a.ambient.enabled() {
+        bail!("--spectral is the brute-force reference; it does not take the ambient (irradiance cache) options");
     }
     let opts = options_of(&a)?;
     let spec = WriteSpec::for_path(&a.output, None, None)?;
@@ -806,6 +874,68 @@ fn write_error_map(path: &Path, r: &candela_render::Rendered, w: u32, h: u32) ->
     Ok(())
 }
 
+/// `candela render --tile I/N`: one strip of rows of the picture, with the header
+/// lines `candela stitch` needs (candela_render::tiles).
+fn run_tile(a: &RenderArgs, tile: &str) -> Result<()> {
+    use candela_render::tiles::{check_splittable, mark_tile, render_rows, Tile};
+    let tile = Tile::parse(tile)?;
+    let refused = [
+        (a.spectral, "--spectral"),
+        (a.error_map.is_some(), "--error-map"),
+        (a.depth.is_some(), "-z"),
+        (
+            a.ambient.enabled(),
+            "the ambient (irradiance cache) options",
+        ),
+    ];
+    if let Some((_, what)) = refused.iter().find(|(on, _)| *on) {
+        bail!("--tile does not take {what}: render the whole picture for it");
+    }
+    let scene = load_scene(&a.scene, None, Vec::new())?;
+    let opts = options_of(a)?;
+    check_splittable(&opts)?;
+    let rows = tile.rows(opts.height)?;
+    let spec = WriteSpec::for_path(&a.output, None, None)?;
+    if !a.quiet {
+        print_scene(&scene);
+    }
+    let t0 = Instant::now();
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(opts.spp as u64 * opts.width as u64 * (rows.end - rows.start) as u64)
+    };
+    catch_interrupt();
+    let progress = |p: candela_render::render::Progress| bar.set_position(p.samples);
+    let r = render_rows(&scene, &opts, rows.clone(), &STOP, &progress)?;
+    bar.finish_and_clear();
+    if r.stopped {
+        bail!(
+            "interrupted: strip {}/{} not written (a strip with fewer samples would not stitch into the picture)",
+            tile.index,
+            tile.count
+        );
+    }
+    let mut img = r.image;
+    img.header.push(provenance("render", &a.scene, &opts));
+    mark_tile(&mut img, tile, opts.width, opts.height)?;
+    write_picture(&a.output, img, &spec, a.primaries.as_deref(), a.quiet)?;
+    if !a.quiet {
+        eprintln!(
+            "wrote {}: strip {}/{}, rows {}..{} of {} x {}, {:.1} s",
+            a.output.display(),
+            tile.index,
+            tile.count,
+            rows.start,
+            rows.end,
+            opts.width,
+            opts.height,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
+}
+
 /// Options of `candela trace`.
 #[derive(Debug, Args)]
 #[command(
@@ -818,6 +948,8 @@ candela trace room.mgf -I --lux --spp 4096 < grid.pts > lux.txt"
 pub struct TraceArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
+    #[command(flatten)]
+    pub ambient: crate::ambient_opts::AmbientArgs,
     /// Irradiance on a surface facing the direction instead of radiance along it.
     #[arg(short = 'I')]
     pub irradiance: bool,
@@ -828,6 +960,37 @@ pub struct TraceArgs {
     /// Samples per point.
     #[arg(long, default_value_t = 1024)]
     pub spp: u32,
+}
+
+/// `candela trace` with the irradiance cache: records placed at the sensors (or the
+/// surfaces their rays see), then each sensor traced with the cache.
+fn trace_ambient(
+    scene: &Scene,
+    sensors: &[candela_render::sensor::Sensor],
+    quantity: Quantity,
+    a: &TraceArgs,
+) -> Result<Vec<[f32; 3]>> {
+    use candela_render::ambient::sensors::{sensor_sites, trace_sensors_cached};
+    let params = a.ambient.params(a.scene.bounces)?;
+    let settings = a.ambient.settings(scene, &params);
+    let mut run = crate::ambient_opts::AmbientRun::start(&a.ambient, scene, params, true)?;
+    let levels = sensor_sites(scene, sensors, quantity, a.scene.seed);
+    run.place(scene, &levels, &settings, &STOP, true);
+    let ctx = run.context(scene, a.scene.seed);
+    let values = trace_sensors_cached(
+        scene,
+        sensors,
+        quantity,
+        a.spp,
+        a.scene.seed,
+        &settings,
+        &ctx,
+    );
+    let misses = ctx.misses.load(Ordering::Relaxed);
+    drop(ctx);
+    run.save()?;
+    eprintln!("{}", run.summary(misses));
+    Ok(values)
 }
 
 /// Runs `candela trace`.
@@ -842,14 +1005,18 @@ pub fn run_trace(a: TraceArgs) -> Result<()> {
     } else {
         Quantity::Radiance
     };
-    let values = trace_sensors(
-        &scene,
-        &sensors,
-        quantity,
-        a.spp,
-        a.scene.seed,
-        a.scene.bounces,
-    );
+    let values = if a.ambient.enabled() {
+        trace_ambient(&scene, &sensors, quantity, &a)?
+    } else {
+        trace_sensors(
+            &scene,
+            &sensors,
+            quantity,
+            a.spp,
+            a.scene.seed,
+            a.scene.bounces,
+        )
+    };
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     for v in values {
         if a.lux {

@@ -44,6 +44,22 @@ pub enum EnvMapError {
 }
 
 impl EnvMap {
+    /// Folds the map's size, texels and rotation into an FNV-1a 64 hash `h` (the
+    /// ambient file's scene key).
+    pub fn content_hash(&self, mut h: u64) -> u64 {
+        let mut put = |x: u32| h = crate::ambient::fnv1a(&x.to_le_bytes(), h);
+        put(self.width as u32);
+        put(self.height as u32);
+        for t in &self.texels {
+            put(t.x.to_bits());
+            put(t.y.to_bits());
+            put(t.z.to_bits());
+        }
+        put(self.rotation.0.to_bits());
+        put(self.rotation.1.to_bits());
+        h
+    }
+
     /// A map from `width × height` RGB texels (row-major, top row first), already in the
     /// rendering space and Radiance units, rotated by `rotation_deg` about +z.
     pub fn new(

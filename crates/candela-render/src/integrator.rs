@@ -3,11 +3,13 @@
 //! as filters that neither count as bounces nor break MIS (light sampled through a
 //! window and light found through it by the path agree).
 
-use crate::material::Material;
+use crate::ambient::{hemisphere::HemisphereSample, AmbientCache};
+use crate::material::{Interface, Material};
 use crate::math::{offset_origin, Ray, V3};
 use crate::medium::Medium;
 use crate::sampler::Sampler;
-use crate::scene::Scene;
+use crate::scene::{Hit, Scene};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Integrator settings.
 #[derive(Debug, Clone, Copy)]
@@ -16,6 +18,10 @@ pub struct Settings {
     pub max_bounces: u32,
     /// First bounce at which Russian roulette may end a path.
     pub roulette_from: u32,
+    /// Radiance (rendering-space RGB) assumed to arrive from everywhere once the
+    /// bounce limit ends a path (Radiance's `-av`): the diffuse reflectance and
+    /// transmittance at the last vertex reflect it.
+    pub ambient_value: V3,
 }
 
 impl Default for Settings {
@@ -23,6 +29,7 @@ impl Default for Settings {
         Settings {
             max_bounces: 8,
             roulette_from: 3,
+            ambient_value: V3::ZERO,
         }
     }
 }
@@ -62,7 +69,9 @@ pub struct Features {
 }
 
 /// The state of a path between vertices.
-struct PathState {
+struct PathState<'c> {
+    /// The irradiance cache for the first diffuse vertex, until it is used.
+    cache: Option<&'c CachedIndirect<'c>>,
     /// Features of the first surface, once seen (only collected for camera rays).
     first: Option<Features>,
     want_features: bool,
@@ -92,6 +101,7 @@ pub fn radiance_and_features(
     features: bool,
 ) -> (V3, Features) {
     let mut st = PathState {
+        cache: None,
         first: None,
         want_features: features,
         travelled: 0.0,
@@ -104,7 +114,7 @@ pub fn radiance_and_features(
         prev_pdf: 0.0,
         prev_delta: true,
     };
-    continue_path(scene, ray, &mut st, sampler, s);
+    continue_path(scene, ray, None, &mut st, sampler, s);
     (st.l, st.first.unwrap_or_default())
 }
 
@@ -114,6 +124,7 @@ pub fn radiance_and_features(
 pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settings) -> V3 {
     let white = Material::lambertian("irradiance", V3::ONE);
     let mut st = PathState {
+        cache: None,
         first: None,
         want_features: false,
         travelled: 0.0,
@@ -135,20 +146,26 @@ pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settin
         material: &white,
     };
     if let Some(ray) = scatter(scene, &v, &mut st, sampler, s) {
-        continue_path(scene, ray, &mut st, sampler, s);
+        continue_path(scene, ray, None, &mut st, sampler, s);
     }
     st.l * std::f32::consts::PI
 }
 
+/// Follows a path from `ray` (whose first intersection may be given already) to its
+/// end, adding what it gathers to `st`.
 fn continue_path(
     scene: &Scene,
     mut ray: Ray,
+    mut first_hit: Option<Option<Hit>>,
     st: &mut PathState,
     sampler: &mut Sampler,
     s: &Settings,
 ) {
     loop {
-        let hit = scene.intersect(&ray, f32::INFINITY);
+        let hit = match first_hit.take() {
+            Some(h) => h,
+            None => scene.intersect(&ray, f32::INFINITY),
+        };
         if let Some(m) = &scene.medium {
             // A free flight: scattered in the medium before the surface (or never
             // reaching infinity), or through to it with the transmittance divided out.
@@ -228,7 +245,23 @@ fn continue_path(
             front: h.front,
             material: m,
         };
-        match scatter(scene, &v, st, sampler, s) {
+        let next = match st.cache {
+            Some(c) if st.prev_delta && cacheable(m) => {
+                st.cache = None;
+                match c.cache.lookup(v.p, v.ns) {
+                    Some(e) => scatter_cached(scene, &v, h.material, e, st, sampler, s, c),
+                    None => {
+                        // No record here (a detail smaller than the placement grid, or a
+                        // point seen only at this sample's jitter): this sample traces the
+                        // diffuse light too, as without a cache.
+                        c.misses.fetch_add(1, Ordering::Relaxed);
+                        scatter(scene, &v, st, sampler, s)
+                    }
+                }
+            }
+            _ => scatter(scene, &v, st, sampler, s),
+        };
+        match next {
             Some(r) => ray = r,
             None => return,
         }
@@ -246,6 +279,7 @@ fn scatter(
 ) -> Option<Ray> {
     let m = v.material;
     if st.bounces >= s.max_bounces {
+        add_ambient_value(v, st, s);
         return None;
     }
     let (l0, l1) = sampler.next2();
@@ -270,6 +304,19 @@ fn scatter(
         }
     }
     let b = m.sample(v.wo, v.ns, v.front, (b0, b1, b2))?;
+    follow(v, b, m.albedo(), st, s, rr)
+}
+
+/// Takes the sampled direction `b` from vertex `v` (of a material with scalar albedo
+/// `albedo`): updates the throughput, counts the bounce, plays Russian roulette.
+fn follow(
+    v: &Vertex,
+    b: crate::material::BsdfSample,
+    albedo: f32,
+    st: &mut PathState,
+    s: &Settings,
+    rr: f32,
+) -> Option<Ray> {
     if b.wi.dot(v.ng) * b.wi.dot(v.ns) <= 0.0 && !b.straight {
         return None;
     }
@@ -295,12 +342,20 @@ fn scatter(
         st.prev_pdf = b.pdf;
         st.prev_delta = b.delta;
         st.bounces += 1;
-        st.beta_scalar *= m.albedo().min(1.0);
+        st.beta_scalar *= albedo.min(1.0);
         if !survives(st, s, rr) {
             return None;
         }
     }
     Some(Ray::new(offset_origin(v.p, v.ng, b.wi), b.wi))
+}
+
+/// Radiance's `-av` at a vertex where the bounce limit ends the path.
+fn add_ambient_value(v: &Vertex, st: &mut PathState, s: &Settings) {
+    if !s.ambient_value.is_black() && !v.material.is_pane() {
+        let rho = v.material.rd + v.material.td;
+        st.l += st.beta.times(rho).times(s.ambient_value);
+    }
 }
 
 /// Russian roulette after a scattering event: `false` ends the path; survivors are
@@ -361,4 +416,196 @@ fn scatter_in_medium(
         return None;
     }
     Some(Ray::new(p, wi))
+}
+
+/// What a path needs to take its diffuse indirect light from an irradiance cache
+/// ([`crate::ambient`]) at its first diffuse vertex (seen from the camera directly or
+/// through panes, mirrors and glass).
+pub struct CachedIndirect<'a> {
+    pub cache: &'a AmbientCache,
+    /// Each scene material without its diffuse reflection: the lobes that stay path
+    /// traced at the cached vertex.
+    pub rest: Vec<Material>,
+    /// Lookups no record covered. A camera path then traces its diffuse light as
+    /// without a cache; an irradiance query computes a record on the spot that is used
+    /// once and not kept (so results do not depend on the order of the work).
+    pub misses: AtomicU64,
+    /// Seed of the records computed on the spot.
+    pub seed: u32,
+}
+
+impl<'a> CachedIndirect<'a> {
+    /// The context for `scene` and `cache`.
+    pub fn new(scene: &Scene, cache: &'a AmbientCache, seed: u32) -> CachedIndirect<'a> {
+        CachedIndirect {
+            cache,
+            rest: scene
+                .materials
+                .iter()
+                .map(Material::without_diffuse_reflection)
+                .collect(),
+            misses: AtomicU64::new(0),
+            seed,
+        }
+    }
+
+    /// Indirect irradiance at `p` (normal `ns`, geometric normal `ng`): interpolated
+    /// from the records, or computed here when none is valid.
+    pub fn irradiance(&self, scene: &Scene, p: V3, ng: V3, ns: V3, s: &Settings) -> V3 {
+        if let Some(e) = self.cache.lookup(p, ns) {
+            return e;
+        }
+        self.misses.fetch_add(1, Ordering::Relaxed);
+        let seed = crate::ambient::placement::point_seed(p, self.seed);
+        crate::ambient::placement::estimate(scene, p, ng, ns, &self.cache.params, seed, s)
+            .irradiance
+    }
+}
+
+/// Can the cache stand in for this material's diffuse reflection?
+fn cacheable(m: &Material) -> bool {
+    !m.rd.is_black() && !m.is_pane() && !matches!(m.interface, Interface::Dielectric { .. })
+}
+
+/// Radiance along a camera ray with diffuse indirect light from the cache at the first
+/// diffuse vertex (paths beyond it are traced as by [`radiance_and_features`]).
+pub fn radiance_cached(
+    scene: &Scene,
+    ray: Ray,
+    sampler: &mut Sampler,
+    s: &Settings,
+    features: bool,
+    cache: &CachedIndirect,
+) -> (V3, Features) {
+    let mut st = PathState {
+        cache: Some(cache),
+        first: None,
+        want_features: features,
+        travelled: 0.0,
+        l: V3::ZERO,
+        beta: V3::ONE,
+        beta_scalar: 1.0,
+        bounces: 0,
+        panes: 0,
+        prev_p: ray.o,
+        prev_pdf: 0.0,
+        prev_delta: true,
+    };
+    continue_path(scene, ray, None, &mut st, sampler, s);
+    (st.l, st.first.unwrap_or_default())
+}
+
+/// Irradiance (W/m²) at `p` facing `n` with the indirect part from the cache: one
+/// light sample for the direct part (full weight: the cache holds none of it) plus the
+/// cached indirect irradiance.
+pub fn irradiance_cached(
+    scene: &Scene,
+    p: V3,
+    n: V3,
+    sampler: &mut Sampler,
+    cache: &CachedIndirect,
+    s: &Settings,
+) -> V3 {
+    let (l0, l1) = sampler.next2();
+    let (l2, l3) = sampler.next2();
+    let mut e = V3::ZERO;
+    if let Some(ls) = scene.sample_light(p, n, [l0, l1, l2, l3]) {
+        let cos = ls.wi.dot(n);
+        if cos > 0.0 {
+            e = if ls.pdf > 0.0 {
+                ls.value * (cos / ls.pdf)
+            } else {
+                ls.value * cos
+            };
+        }
+    }
+    e + cache.irradiance(scene, p, n, n, s)
+}
+
+/// One hemisphere sample of a record: the radiance arriving at `p` from direction `d`
+/// without the light that came straight from an emitter or the sky (light sampling
+/// at the cached vertex counts that), and the distance to the first surface.
+pub fn indirect_sample(
+    scene: &Scene,
+    p: V3,
+    ng: V3,
+    d: V3,
+    sampler: &mut Sampler,
+    s: &Settings,
+) -> HemisphereSample {
+    let ray = Ray::new(offset_origin(p, ng, d), d);
+    let hit = scene.intersect(&ray, f32::INFINITY);
+    let distance = hit.map_or(f32::INFINITY, |h| h.t);
+    let mut st = PathState {
+        cache: None,
+        first: None,
+        want_features: false,
+        travelled: 0.0,
+        l: V3::ZERO,
+        beta: V3::ONE,
+        beta_scalar: 1.0,
+        bounces: 1,
+        panes: 0,
+        prev_p: p,
+        // A zero density with a non-delta event gives light found by this ray the
+        // MIS weight 0: it is direct light, already sampled.
+        prev_pdf: 0.0,
+        prev_delta: false,
+    };
+    continue_path(scene, ray, Some(hit), &mut st, sampler, s);
+    HemisphereSample {
+        radiance: st.l,
+        distance,
+    }
+}
+
+/// The cached vertex: light sampling for all lobes (the diffuse lobe's share at full
+/// weight, since no path will find that light by BSDF sampling), the cached indirect
+/// irradiance through the diffuse reflectance, and a sample of the remaining lobes.
+#[allow(clippy::too_many_arguments)]
+fn scatter_cached(
+    scene: &Scene,
+    v: &Vertex,
+    material: u32,
+    e: V3,
+    st: &mut PathState,
+    sampler: &mut Sampler,
+    s: &Settings,
+    c: &CachedIndirect,
+) -> Option<Ray> {
+    let m = v.material;
+    if st.bounces >= s.max_bounces {
+        add_ambient_value(v, st, s);
+        return None;
+    }
+    let rest = &c.rest[material as usize];
+    let (l0, l1) = sampler.next2();
+    let (l2, l3) = sampler.next2();
+    let (b0, b1) = sampler.next2();
+    let (b2, rr) = sampler.next2();
+    if let Some(ls) = scene.sample_light(v.p, v.ng, [l0, l1, l2, l3]) {
+        let ci = ls.wi.dot(v.ns);
+        if ls.wi.dot(v.ng) * ci > 0.0 {
+            let (f, _) = m.eval(v.wo, ls.wi, v.ns);
+            let fd = if ci > 0.0 {
+                m.rd * (ci / std::f32::consts::PI)
+            } else {
+                V3::ZERO
+            };
+            let fr = (f - fd).max(V3::ZERO);
+            let c = if ls.pdf > 0.0 {
+                let (_, pdf_r) = rest.eval(v.wo, ls.wi, v.ns);
+                (fd + fr * mis(ls.pdf, pdf_r)) * (1.0 / ls.pdf)
+            } else {
+                f
+            };
+            st.l += st.beta.times(c).times(ls.value);
+        }
+    }
+    st.l += st.beta.times(m.rd).times(e) * (1.0 / std::f32::consts::PI);
+    if rest.albedo() <= 0.0 {
+        return None;
+    }
+    let b = rest.sample(v.wo, v.ns, v.front, (b0, b1, b2))?;
+    follow(v, b, rest.albedo(), st, s, rr)
 }

@@ -3,6 +3,7 @@
 //! the rendering space (seed App. C), IES luminaires, CIE skies and sun, and Radiance
 //! views.
 
+pub mod ambient;
 pub mod bvh;
 pub mod coefficients;
 pub mod colour;
@@ -27,6 +28,7 @@ pub mod sensor;
 pub mod sky_setup;
 pub mod spectral;
 pub mod surface;
+pub mod tiles;
 pub mod triangulate;
 pub mod workplane;
 

@@ -111,6 +111,29 @@ impl Material {
         self.albedo
     }
 
+    /// The same material without its diffuse reflection (what an irradiance cache
+    /// leaves to path tracing); component weights are renormalised over the rest.
+    pub fn without_diffuse_reflection(&self) -> Material {
+        let mut w = self.weights;
+        w[0] = 0.0;
+        let total: f32 = w.iter().sum();
+        let mut out = self.clone();
+        out.rd = V3::ZERO;
+        out.weights = if total > 0.0 {
+            w.map(|x| x / total)
+        } else {
+            [0.0; 4]
+        };
+        // The selection weights are each component's share of the scalar albedo (of
+        // the mean colours, or of the scalar values `with_scalar_weights` gave).
+        out.albedo = if total > 0.0 {
+            self.albedo * total
+        } else {
+            0.0
+        };
+        out
+    }
+
     /// A Lambertian reflector of reflectance `rd`.
     pub fn lambertian(name: &str, rd: V3) -> Material {
         Material::new(
@@ -457,6 +480,37 @@ mod tests {
 
     fn grey(x: f32) -> V3 {
         V3::splat(x)
+    }
+
+    #[test]
+    fn without_diffuse_reflection_keeps_the_other_lobes_and_their_share_of_albedo() {
+        // A glossy plastic whose scalar weights (luminous values) differ from its mean
+        // colour: the rest keeps the specular lobe with its scalar share.
+        let m = Material::new(
+            "red",
+            v3(1.1, 0.03, 0.04),
+            V3::ZERO,
+            V3::splat(0.05),
+            0.1,
+            V3::ZERO,
+            0.0,
+            Interface::Surface,
+            V3::ZERO,
+        )
+        .with_scalar_weights([0.4, 0.0, 0.05, 0.0]);
+        let r = m.without_diffuse_reflection();
+        assert!(r.rd.is_black());
+        assert!((r.albedo() - 0.05).abs() < 1e-6, "{}", r.albedo());
+        let n = v3(0.0, 0.0, 1.0);
+        let wo = v3(0.3, 0.0, 1.0).normalized();
+        let s = r
+            .sample(wo, n, true, (0.5, 0.3, 0.6))
+            .expect("a specular sample");
+        assert!(s.pdf > 0.0 && !s.weight.is_black());
+        // A purely diffuse material keeps nothing.
+        let d = Material::lambertian("white", V3::splat(0.5)).without_diffuse_reflection();
+        assert_eq!(d.albedo(), 0.0);
+        assert!(d.sample(wo, n, true, (0.5, 0.3, 0.6)).is_none());
     }
 
     #[test]

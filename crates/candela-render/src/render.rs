@@ -5,7 +5,9 @@
 
 use crate::denoise::{denoise, DenoiseOptions};
 use crate::error::{RenderError, Result};
-use crate::integrator::{radiance_and_features, Features, Settings};
+use crate::integrator::{
+    radiance_and_features, radiance_cached, CachedIndirect, Features, Settings,
+};
 use crate::math::{Ray, V3};
 use crate::sampler::{pixel_seed, Sampler};
 use crate::scene::Scene;
@@ -142,7 +144,13 @@ pub struct Rendered {
 
 /// Irradiance on the first surface along a camera ray, on its side facing the camera
 /// (thin panes are looked through, as rpict -i does with glass).
-fn irradiance_at_hit(scene: &Scene, ray: &Ray, smp: &mut Sampler, s: &Settings) -> V3 {
+fn irradiance_at_hit(
+    scene: &Scene,
+    ray: &Ray,
+    smp: &mut Sampler,
+    s: &Settings,
+    cache: Option<&CachedIndirect>,
+) -> V3 {
     let mut r = *ray;
     for _ in 0..16 {
         let Some(h) = scene.intersect(&r, f32::INFINITY) else {
@@ -154,7 +162,10 @@ fn irradiance_at_hit(scene: &Scene, ray: &Ray, smp: &mut Sampler, s: &Settings) 
         }
         let n = if h.front { h.ns } else { -h.ns };
         let p = crate::math::offset_origin(h.p, h.ng, -r.d);
-        return crate::integrator::irradiance(scene, p, n, smp, s);
+        return match cache {
+            Some(c) => crate::integrator::irradiance_cached(scene, p, n, smp, c, s),
+            None => crate::integrator::irradiance(scene, p, n, smp, s),
+        };
     }
     V3::ZERO
 }
@@ -206,6 +217,36 @@ pub fn render_pixels(
     scene: &Scene,
     opts: &RenderOptions,
     pixels: Option<&[bool]>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Rendered> {
+    render_impl(scene, opts, pixels, None, stop, progress)
+}
+
+/// As [`render`], with diffuse indirect light at the first diffuse vertex of each path
+/// interpolated from an irradiance cache ([`crate::ambient`]); its records should have
+/// been placed for this view first ([`crate::ambient::placement::view_sites`]), or
+/// every lookup computes its own.
+pub fn render_cached(
+    scene: &Scene,
+    opts: &RenderOptions,
+    cache: &CachedIndirect,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Rendered> {
+    if scene.medium.is_some() {
+        return Err(RenderError::Options(
+            "the irradiance cache does not handle participating media; leave out --medium or the ambient options".into(),
+        ));
+    }
+    render_impl(scene, opts, None, Some(cache), stop, progress)
+}
+
+fn render_impl(
+    scene: &Scene,
+    opts: &RenderOptions,
+    pixels: Option<&[bool]>,
+    cache: Option<&CachedIndirect>,
     stop: &AtomicBool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Rendered> {
@@ -301,19 +342,32 @@ pub fn render_pixels(
                         let c = match proj.ray(px, py) {
                             Some((o, d)) => {
                                 let ray = Ray::new(V3::from_f64(o), V3::from_f64(d).normalized());
-                                let (c, f) = if opts.irradiance {
-                                    (
-                                        irradiance_at_hit(scene, &ray, &mut smp, &opts.settings),
+                                let (c, f) = match (opts.irradiance, cache) {
+                                    (true, _) => (
+                                        irradiance_at_hit(
+                                            scene,
+                                            &ray,
+                                            &mut smp,
+                                            &opts.settings,
+                                            cache,
+                                        ),
                                         Features::default(),
-                                    )
-                                } else {
-                                    radiance_and_features(
+                                    ),
+                                    (false, None) => radiance_and_features(
                                         scene,
                                         ray,
                                         &mut smp,
                                         &opts.settings,
                                         opts.denoise,
-                                    )
+                                    ),
+                                    (false, Some(c)) => radiance_cached(
+                                        scene,
+                                        ray,
+                                        &mut smp,
+                                        &opts.settings,
+                                        opts.denoise,
+                                        c,
+                                    ),
                                 };
                                 if opts.denoise {
                                     let a = &mut feat[x];

@@ -97,6 +97,21 @@ pub fn trace_sensors(
     seed: u32,
     bounces: u32,
 ) -> Vec<[f32; 3]> {
+    trace_sensors_from(scene, sensors, 0, quantity, spp, seed, bounces)
+}
+
+/// As [`trace_sensors`], for sensors `first..first + sensors.len()` of a larger list:
+/// each sensor gets the numbers it gets in the whole list, so blocks of a list traced
+/// apart (by other processes or machines) give the same values as the list at once.
+pub fn trace_sensors_from(
+    scene: &Scene,
+    sensors: &[Sensor],
+    first: u32,
+    quantity: Quantity,
+    spp: u32,
+    seed: u32,
+    bounces: u32,
+) -> Vec<[f32; 3]> {
     let settings = Settings {
         max_bounces: bounces,
         ..Settings::default()
@@ -106,7 +121,7 @@ pub fn trace_sensors(
         .par_iter()
         .enumerate()
         .map(|(i, s)| {
-            let ps = pixel_seed(i as u32, 0x7472, seed);
+            let ps = pixel_seed(first.wrapping_add(i as u32), 0x7472, seed);
             let mut sum = [0f64; 3];
             for k in 0..spp {
                 let mut smp = Sampler::new(ps, k);

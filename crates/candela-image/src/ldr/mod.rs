@@ -49,8 +49,19 @@
 //!
 //! * `png`: the PNG colour chunks and the PNG writer (the `png` crate);
 //! * `jpeg`: the JPEG conventions and writer;
-//! * `srgb`: the sRGB transfer, 8/16-bit quantisation and auto exposure both share.
+//! * `srgb`: the sRGB transfer, 8/16-bit quantisation and auto exposure both share;
+//! * [`gainmap`]: gain-map JPEGs (ISO 21496-1, Adobe `hdrgm`, CIPA DC-007 MPF).
+//!
+//! # Gain-map JPEG
+//!
+//! A JPEG whose primary picture announces a gain map (ISO 21496-1 APP2, `hdrgm` XMP,
+//! or an MPF second picture with gain-map metadata) decodes to HDR at the file's full
+//! headroom ([`gainmap::decode_hdr`], SDR white 1.0, photometric scale the SDR white
+//! in cd/m²) and [`LdrInfo::gain_map`] says so. When the gain map cannot be used
+//! (truncated, unreadable metadata, absurd parameters such as gamma 0), the SDR base is
+//! returned as for any JPEG, with a `gain map ignored: …` header line naming the cause.
 
+pub mod gainmap;
 mod jpeg;
 mod png;
 mod srgb;
@@ -109,6 +120,8 @@ pub struct LdrInfo {
     pub tag: ColourTag,
     /// Whether the file had an alpha channel (or a transparent palette).
     pub alpha: bool,
+    /// The gain map the picture was reconstructed with (gain-map JPEG only).
+    pub gain_map: Option<gainmap::GainMapInfo>,
 }
 
 /// The encoding to write.
@@ -234,6 +247,30 @@ pub fn check_data_size(bytes: &[u8], w: u32, h: u32) -> Result<()> {
 }
 
 fn decode_inner(bytes: &[u8], format: LdrFormat) -> Result<(Image, LdrInfo)> {
+    let mut note = None;
+    if format == LdrFormat::Jpeg {
+        let found = gainmap::parse(bytes).and_then(|f| match f {
+            Some(f) => gainmap::decode_file(&f, None).map(Some),
+            None => Ok(None),
+        });
+        match found {
+            Ok(Some((img, info))) => {
+                return Ok((
+                    img,
+                    LdrInfo {
+                        format,
+                        bit_depth: 8,
+                        transfer: Transfer::Srgb,
+                        tag: ColourTag::Untagged,
+                        alpha: false,
+                        gain_map: Some(info),
+                    },
+                ))
+            }
+            Ok(None) => {}
+            Err(e) => note = Some(format!("gain map ignored: {e}")),
+        }
+    }
     let (image_format, name) = match format {
         LdrFormat::Png => (ImageFormat::Png, "PNG"),
         LdrFormat::Jpeg => (ImageFormat::Jpeg, "JPEG"),
@@ -265,6 +302,7 @@ fn decode_inner(bytes: &[u8], format: LdrFormat) -> Result<(Image, LdrInfo)> {
     img.photometric_scale = RADIANCE_SCALE;
     img.exposure = 1.0;
     img.header = colour.comments;
+    img.header.extend(note);
     Ok((
         img,
         LdrInfo {
@@ -273,6 +311,7 @@ fn decode_inner(bytes: &[u8], format: LdrFormat) -> Result<(Image, LdrInfo)> {
             transfer: colour.transfer,
             tag: colour.tag,
             alpha,
+            gain_map: None,
         },
     ))
 }
