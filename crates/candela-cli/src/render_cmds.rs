@@ -505,7 +505,14 @@ fn render_ambient(
     catch_interrupt();
     let t0 = Instant::now();
     let proj = opts.view.projection()?;
-    let levels = view_sites(scene, &proj, opts.width, opts.height, opts.seed);
+    let levels = view_sites(
+        scene,
+        &proj,
+        opts.width,
+        opts.height,
+        opts.seed,
+        opts.irradiance,
+    );
     run.place(scene, &levels, &opts.settings, &STOP, quiet);
     let ctx = run.context(scene, opts.seed);
     let mut s = render_with_progress_cached(scene, opts, Some(&ctx), quiet)?;

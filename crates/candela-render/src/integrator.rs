@@ -426,11 +426,11 @@ pub struct CachedIndirect<'a> {
     /// Each scene material without its diffuse reflection: the lobes that stay path
     /// traced at the cached vertex.
     pub rest: Vec<Material>,
-    /// Lookups no record covered. A camera path then traces its diffuse light as
-    /// without a cache; an irradiance query computes a record on the spot that is used
-    /// once and not kept (so results do not depend on the order of the work).
+    /// Lookups no record covered: such a sample is traced as without a cache (records
+    /// are never made during rendering, so results do not depend on the order of the
+    /// work).
     pub misses: AtomicU64,
-    /// Seed of the records computed on the spot.
+    /// The seed of the run (records' seeds derive from it).
     pub seed: u32,
 }
 
@@ -447,18 +447,6 @@ impl<'a> CachedIndirect<'a> {
             misses: AtomicU64::new(0),
             seed,
         }
-    }
-
-    /// Indirect irradiance at `p` (normal `ns`, geometric normal `ng`): interpolated
-    /// from the records, or computed here when none is valid.
-    pub fn irradiance(&self, scene: &Scene, p: V3, ng: V3, ns: V3, s: &Settings) -> V3 {
-        if let Some(e) = self.cache.lookup(p, ns) {
-            return e;
-        }
-        self.misses.fetch_add(1, Ordering::Relaxed);
-        let seed = crate::ambient::placement::point_seed(p, self.seed);
-        crate::ambient::placement::estimate(scene, p, ng, ns, &self.cache.params, seed, s)
-            .irradiance
     }
 }
 
@@ -519,7 +507,14 @@ pub fn irradiance_cached(
             };
         }
     }
-    e + cache.irradiance(scene, p, n, n, s)
+    match cache.cache.lookup(p, n) {
+        Some(indirect) => e + indirect,
+        None => {
+            // No record here: this sample is path traced whole, as without a cache.
+            cache.misses.fetch_add(1, Ordering::Relaxed);
+            irradiance(scene, p, n, sampler, s)
+        }
+    }
 }
 
 /// One hemisphere sample of a record: the radiance arriving at `p` from direction `d`

@@ -121,6 +121,12 @@ pub fn cacheable(scene: &Scene, material: u32) -> bool {
 /// The first surface along a ray, looking through thin panes, as a record site when
 /// the cache serves its material.
 pub fn first_site(scene: &Scene, ray: Ray, seed: u32) -> Option<RecordSite> {
+    first_site_of(scene, ray, seed, false)
+}
+
+/// As [`first_site`]; with `any_material` every surface is a site (irradiance pictures
+/// want the irradiance on black and glossy surfaces too).
+pub fn first_site_of(scene: &Scene, ray: Ray, seed: u32, any_material: bool) -> Option<RecordSite> {
     let mut r = ray;
     for _ in 0..16 {
         let h = scene.intersect(&r, f32::INFINITY)?;
@@ -129,7 +135,7 @@ pub fn first_site(scene: &Scene, ray: Ray, seed: u32) -> Option<RecordSite> {
             r = Ray::new(offset_origin(h.p, h.ng, r.d), r.d);
             continue;
         }
-        if !cacheable(scene, h.material) {
+        if !any_material && !cacheable(scene, h.material) {
             return None;
         }
         let (ng, ns) = if h.front {
@@ -197,6 +203,7 @@ pub fn view_sites(
     width: u32,
     height: u32,
     seed: u32,
+    any_material: bool,
 ) -> Vec<Vec<RecordSite>> {
     let (w, h) = (width as usize, height as usize);
     let sites: Vec<Option<RecordSite>> = (0..w * h)
@@ -206,10 +213,11 @@ pub fn view_sites(
             let px = (x as f64 + 0.5) / w as f64;
             let py = 1.0 - (y as f64 + 0.5) / h as f64;
             let (o, d) = proj.ray(px, py)?;
-            first_site(
+            first_site_of(
                 scene,
                 Ray::new(V3::from_f64(o), V3::from_f64(d).normalized()),
                 seed,
+                any_material,
             )
         })
         .collect();
@@ -244,10 +252,11 @@ pub fn view_sites(
             let px = x as f64 / w as f64;
             let py = 1.0 - y as f64 / h as f64;
             let (o, d) = proj.ray(px, py)?;
-            first_site(
+            first_site_of(
                 scene,
                 Ray::new(V3::from_f64(o), V3::from_f64(d).normalized()),
                 seed,
+                any_material,
             )
         })
         .collect();
