@@ -213,5 +213,15 @@ def test_bad_ambient_options(candela_bin, tmp_path, opts, word):
     assert "panicked" not in proc.stderr
 
 
+def test_ambient_bounces_beside_bounces(candela_bin, tmp_path):
+    """-ab and --bounces are separate options (-ab replaces --bounces when the cache is on)."""
+    out = tmp_path / "x.hdr"
+    proc = subprocess.run([str(candela_bin), "render", str(rr.SCENES["cornell"]["dir"] / "cornell.mgf"),
+                           "-o", str(out), "-x", "8", "-y", "8", "--spp", "1", "--bounces", "10",
+                           *AMB], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "-ab 9" in out.read_bytes().decode("latin-1").split("\n\n")[0]
+
+
 def pytest_terminal_summary_lines():
     return list(RESULTS.values())

@@ -31,31 +31,31 @@ pub struct AmbientArgs {
         value_name = "A",
         allow_negative_numbers = true
     )]
-    pub accuracy: Option<f32>,
+    pub ambient_accuracy: Option<f32>,
     /// -ad: hemisphere samples per record (default 1024).
     #[arg(long = "ambient-divisions", value_name = "N")]
-    pub divisions: Option<u32>,
+    pub ambient_divisions: Option<u32>,
     /// -as: extra samples in the hemisphere cells that differ most from their
     /// neighbours (default 512).
     #[arg(long = "ambient-supersamples", value_name = "N")]
-    pub supersamples: Option<u32>,
+    pub ambient_supersamples: Option<u32>,
     /// -ar: ambient resolution; records are at least scene size × A / N apart (default
     /// 256; 0 for no bound).
     #[arg(long = "ambient-resolution", value_name = "N")]
-    pub resolution: Option<u32>,
+    pub ambient_resolution: Option<u32>,
     /// -ab: bounces of light behind a record (default: --bounces − 1). Replaces
     /// --bounces when given.
     #[arg(long = "ambient-bounces", value_name = "N")]
-    pub bounces: Option<u32>,
+    pub ambient_bounces: Option<u32>,
     /// -av R G B: radiance (W/sr/m², linear sRGB) assumed to arrive from everywhere
     /// once the bounces are spent (default 0 0 0).
     #[arg(long = "ambient-value", num_args = 3, value_names = ["R", "G", "B"], allow_negative_numbers = true)]
-    pub value: Option<Vec<f32>>,
+    pub ambient_value: Option<Vec<f32>>,
     /// -af FILE: keep the records in FILE across runs and views of the same scene with
     /// the same ambient settings (read at the start, merged and written back at the end;
     /// a file for another scene or other settings is refused).
     #[arg(long = "ambient-file", value_name = "FILE")]
-    pub file: Option<PathBuf>,
+    pub ambient_file: Option<PathBuf>,
 }
 
 /// Radiance's short ambient options and the long options they stand for.
@@ -86,27 +86,28 @@ pub fn gather(args: Vec<String>) -> Vec<String> {
 impl AmbientArgs {
     /// Is the cache asked for?
     pub fn enabled(&self) -> bool {
-        match self.accuracy {
+        match self.ambient_accuracy {
             Some(a) => a != 0.0 || self.ambient_cache,
-            None => self.ambient_cache || self.file.is_some(),
+            None => self.ambient_cache || self.ambient_file.is_some(),
         }
     }
 
     /// The settings, checked.
     pub fn params(&self, bounces: u32) -> Result<AmbientParams> {
         let d = AmbientParams::default();
-        let value = match &self.value {
+        let value = match &self.ambient_value {
             Some(v) => [v[0], v[1], v[2]],
             None => d.value,
         };
         let p = AmbientParams {
-            accuracy: self.accuracy.unwrap_or(d.accuracy),
-            divisions: self.divisions.unwrap_or(d.divisions),
-            supersamples: self
-                .supersamples
-                .unwrap_or(d.supersamples.min(self.divisions.unwrap_or(d.divisions))),
-            resolution: self.resolution.unwrap_or(d.resolution),
-            bounces: self.bounces.unwrap_or(bounces.saturating_sub(1)),
+            accuracy: self.ambient_accuracy.unwrap_or(d.accuracy),
+            divisions: self.ambient_divisions.unwrap_or(d.divisions),
+            supersamples: self.ambient_supersamples.unwrap_or(
+                d.supersamples
+                    .min(self.ambient_divisions.unwrap_or(d.divisions)),
+            ),
+            resolution: self.ambient_resolution.unwrap_or(d.resolution),
+            bounces: self.ambient_bounces.unwrap_or(bounces.saturating_sub(1)),
             value,
         };
         p.validate().map_err(anyhow::Error::msg)?;
@@ -170,7 +171,7 @@ impl AmbientRun {
         let mut cache = AmbientCache::new(params, size);
         let scene_key = file::scene_key(scene);
         let mut loaded = 0;
-        if let Some(path) = &a.file {
+        if let Some(path) = &a.ambient_file {
             loaded = file::load_into(path, scene_key, &mut cache)?;
             if !quiet && loaded > 0 {
                 eprintln!("ambient file {}: {loaded} records read", path.display());
@@ -180,7 +181,7 @@ impl AmbientRun {
             cache,
             params,
             scene_key,
-            file: a.file.clone(),
+            file: a.ambient_file.clone(),
             loaded,
             stats: PlacementStats::default(),
             seconds: 0.0,
