@@ -12,9 +12,12 @@ command -v "$PYTHON" >/dev/null || { echo "test.sh: $PYTHON not found; the confo
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
+cargo fmt --manifest-path crates/candela-py/Cargo.toml -- --check
 
 step "cargo clippy --workspace -- -D warnings"
 cargo clippy --workspace --all-targets --release -- -D warnings
+# The Python extension crate is outside the workspace (it does not link as a test binary).
+cargo clippy --manifest-path crates/candela-py/Cargo.toml --all-targets --release -- -D warnings
 
 step "cargo test --workspace"
 cargo test --workspace --release
@@ -38,9 +41,18 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r conformance/requirements.txt
 
+TARGET_DIR=${CARGO_TARGET_DIR:-$PWD/target}
+
+step "Python package: pip install ./python into .venv (maturin), pytest python/tests"
+# No build isolation: maturin comes from requirements.txt and cargo reuses the target
+# folder (and the dependencies) built above.
+CARGO_TARGET_DIR="$TARGET_DIR" PATH="$PWD/.venv/bin:$PATH" \
+    .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-build-isolation ./python
+CANDELA_BIN="$TARGET_DIR/release/candela" PYTHONDONTWRITEBYTECODE=1 \
+    .venv/bin/python -m pytest python/tests -q -p no:cacheprovider
+
 step "pytest conformance/"
 set +e
-TARGET_DIR=${CARGO_TARGET_DIR:-$PWD/target}
 CANDELA_BIN="$TARGET_DIR/release/candela" CANDELA_EXAMPLES="$TARGET_DIR/release/examples" \
     .venv/bin/python -m pytest conformance/ -q
 status=$?
