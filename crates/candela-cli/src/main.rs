@@ -13,6 +13,7 @@ mod daylight_cmd;
 mod daylight_plan;
 mod demo;
 mod demo_office;
+mod display_cmd;
 mod falsecolor_cmd;
 mod glare_cmd;
 mod image_cmds;
@@ -95,6 +96,10 @@ enum Command {
     /// their illuminance.
     #[command(subcommand)]
     Probe(probe_cmd::ProbeCommand),
+    /// Simulate HDR displays: the dual-modulation LED/LCD display (seed App. G) and the
+    /// static two-layer transparency viewer, with error reports.
+    #[command(subcommand)]
+    Display(display_cmd::DisplayCommand),
 }
 
 /// Die quietly like other Unix tools when the reader of our output goes away
@@ -139,6 +144,7 @@ fn main() {
         Command::Probe(cmd) => probe_cmd::run(cmd),
         Command::Composite(args) => composite_cmd::run(args),
         Command::Animate(args) => animate_cmd::run(args),
+        Command::Display(cmd) => display_cmd::run(cmd),
     };
     if let Err(err) = result {
         eprintln!("candela: error: {err}");

@@ -9,8 +9,12 @@
 //! * [`hdr_png`]: 16-bit PNG with a `cICP` chunk (PNG third edition §11.3.2.6) for
 //!   ITU-R BT.2100 PQ and HLG.
 
+pub mod dual;
 pub mod error;
+pub mod fidelity;
 pub mod gainmap;
 pub mod hdr_png;
+pub mod sim_error;
+pub mod two_layer;
 
 pub use error::{DisplayError, Result};
