@@ -87,6 +87,27 @@ struct PathState<'c> {
     prev_delta: bool,
 }
 
+impl<'c> PathState<'c> {
+    /// A path leaving `origin` with nothing gathered yet, as after a delta event (the
+    /// light its first ray finds counts in full).
+    fn start(origin: V3, features: bool, cache: Option<&'c CachedIndirect<'c>>) -> PathState<'c> {
+        PathState {
+            cache,
+            first: None,
+            want_features: features,
+            travelled: 0.0,
+            l: V3::ZERO,
+            beta: V3::ONE,
+            beta_scalar: 1.0,
+            bounces: 0,
+            panes: 0,
+            prev_p: origin,
+            prev_pdf: 0.0,
+            prev_delta: true,
+        }
+    }
+}
+
 /// Radiance arriving along a camera ray (rendering-space RGB, Radiance units).
 pub fn radiance(scene: &Scene, ray: Ray, sampler: &mut Sampler, s: &Settings) -> V3 {
     radiance_and_features(scene, ray, sampler, s, false).0
@@ -100,20 +121,7 @@ pub fn radiance_and_features(
     s: &Settings,
     features: bool,
 ) -> (V3, Features) {
-    let mut st = PathState {
-        cache: None,
-        first: None,
-        want_features: features,
-        travelled: 0.0,
-        l: V3::ZERO,
-        beta: V3::ONE,
-        beta_scalar: 1.0,
-        bounces: 0,
-        panes: 0,
-        prev_p: ray.o,
-        prev_pdf: 0.0,
-        prev_delta: true,
-    };
+    let mut st = PathState::start(ray.o, features, None);
     continue_path(scene, ray, None, &mut st, sampler, s);
     (st.l, st.first.unwrap_or_default())
 }
@@ -123,20 +131,7 @@ pub fn radiance_and_features(
 /// would reflect.
 pub fn irradiance(scene: &Scene, p: V3, n: V3, sampler: &mut Sampler, s: &Settings) -> V3 {
     let white = Material::lambertian("irradiance", V3::ONE);
-    let mut st = PathState {
-        cache: None,
-        first: None,
-        want_features: false,
-        travelled: 0.0,
-        l: V3::ZERO,
-        beta: V3::ONE,
-        beta_scalar: 1.0,
-        bounces: 0,
-        panes: 0,
-        prev_p: p,
-        prev_pdf: 0.0,
-        prev_delta: true,
-    };
+    let mut st = PathState::start(p, false, None);
     let v = Vertex {
         p,
         ng: n,
@@ -465,20 +460,7 @@ pub fn radiance_cached(
     features: bool,
     cache: &CachedIndirect,
 ) -> (V3, Features) {
-    let mut st = PathState {
-        cache: Some(cache),
-        first: None,
-        want_features: features,
-        travelled: 0.0,
-        l: V3::ZERO,
-        beta: V3::ONE,
-        beta_scalar: 1.0,
-        bounces: 0,
-        panes: 0,
-        prev_p: ray.o,
-        prev_pdf: 0.0,
-        prev_delta: true,
-    };
+    let mut st = PathState::start(ray.o, features, Some(cache));
     continue_path(scene, ray, None, &mut st, sampler, s);
     (st.l, st.first.unwrap_or_default())
 }
@@ -531,22 +513,11 @@ pub fn indirect_sample(
     let ray = Ray::new(offset_origin(p, ng, d), d);
     let hit = scene.intersect(&ray, f32::INFINITY);
     let distance = hit.map_or(f32::INFINITY, |h| h.t);
-    let mut st = PathState {
-        cache: None,
-        first: None,
-        want_features: false,
-        travelled: 0.0,
-        l: V3::ZERO,
-        beta: V3::ONE,
-        beta_scalar: 1.0,
-        bounces: 1,
-        panes: 0,
-        prev_p: p,
-        // A zero density with a non-delta event gives light found by this ray the
-        // MIS weight 0: it is direct light, already sampled.
-        prev_pdf: 0.0,
-        prev_delta: false,
-    };
+    let mut st = PathState::start(p, false, None);
+    st.bounces = 1;
+    // A zero density with a non-delta event gives light found by this ray the MIS
+    // weight 0: it is direct light, already sampled.
+    st.prev_delta = false;
     continue_path(scene, ray, Some(hit), &mut st, sampler, s);
     HemisphereSample {
         radiance: st.l,
