@@ -272,3 +272,55 @@ fn batch_protocol_answers_each_line() {
     assert!(lines[1]["error"].is_string());
     assert!(lines[2]["error"].as_str().unwrap().contains("unknown op"));
 }
+
+#[test]
+fn batch_numbers_parse_to_the_nearest_double() {
+    use std::io::Write;
+    // Long decimals (19 significant digits) where a fast float parser can land one ulp
+    // off; ΔE76 of (L, 0, 0) against black is L itself, so the answer must be exactly
+    // the double Rust's own parser gives.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let values: Vec<String> = (0..400)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            format!(
+                "{}.{:018}",
+                1 + (state >> 58),
+                (state >> 4) % 1_000_000_000_000_000_000
+            )
+        })
+        .collect();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_candela"))
+        .args(["color", "batch"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut input = String::new();
+    for v in &values {
+        input.push_str(&format!(
+            "{{\"op\":\"delta_e\",\"formula\":\"76\",\"lab1\":[{v},0,0],\"lab2\":[0,0,0]}}\n"
+        ));
+    }
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let answers: Vec<f64> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["ok"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(answers.len(), values.len());
+    for (v, a) in values.iter().zip(&answers) {
+        assert_eq!(*a, v.parse::<f64>().unwrap(), "{v}");
+    }
+}
