@@ -109,8 +109,8 @@ def study(candela_bin, tmp_path_factory):
         args = [candela_bin, "daylight", SCENE, "--weather", d / "site.wea", "--points", d / "pts.txt",
                 "--mf", "1", "--bounces", BOUNCES, "--space", "radiance", "--paths", "65536",
                 "--seed", seed, "-o", out]
-        if seed == 1:
-            args += ["--daylight-factor", "--df-spp", "65536"]
+        # Both seeds: the spread of the two daylight factors is our noise.
+        args += ["--daylight-factor", "--df-spp", "65536"]
         p = subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=900)
         assert p.returncode == 0, p.stderr
         outs.append(out)
@@ -192,19 +192,32 @@ def test_daylight_factor_agrees_with_rtrace(study):
     (d / "df.oct").write_bytes(sh([tool("oconv"), "overcast.rad", "room.rad"], d))
     (d / "open.oct").write_bytes(sh([tool("oconv"), "overcast.rad"], d))
     # No ambient super-samples (-as): with them rtrace came out up to 12 % low at the back of
-    # the room, where the sky is seen through the window at grazing angles.
-    rt = [tool("rtrace"), "-h", "-I", "-ab", BOUNCES, "-ad", "65536", "-as", "0", "-aa", "0", "-lw", "1e-7"]
-    inside = read_matrix_rows(sh(rt + ["df.oct"], d, stdin=(d / "pts.txt").read_bytes())).reshape(-1, 3)
-    # Exterior: the sky alone on a horizontal plane (ground below the plane does not count).
-    outside = read_matrix_rows(sh(rt + ["open.oct"], d, stdin=b"0 0 0 0 0 1\n")).reshape(-1, 3)
+    # the room, where the sky is seen through the window at grazing angles. Two independent
+    # runs (-u+, seeded from the clock's second) give the reference's own noise.
+    rt = [tool("rtrace"), "-h", "-I", "-u+", "-ab", BOUNCES, "-ad", "65536", "-as", "0", "-aa", "0",
+          "-lw", "1e-7"]
     w = np.array([47.4, 119.9, 11.6])
-    ref = 100 * (inside @ w) / (outside @ w)[0]
-    with open(out / "sensors.csv") as f:
-        ours = np.array([float(r["DF_percent"]) for r in csv.DictReader(f)])
+    refs = []
+    for _ in range(2):
+        rr.new_second()
+        inside = read_matrix_rows(sh(rt + ["df.oct"], d, stdin=(d / "pts.txt").read_bytes())).reshape(-1, 3)
+        # Exterior: the sky alone on a horizontal plane (ground below the plane does not count).
+        outside = read_matrix_rows(sh(rt + ["open.oct"], d, stdin=b"0 0 0 0 0 1\n")).reshape(-1, 3)
+        refs.append(100 * (inside @ w) / (outside @ w)[0])
+    ref = (refs[0] + refs[1]) / 2
+    ref_sig = np.abs(refs[0] - refs[1]) / 2 / ref
+    runs = []
+    for out in outs[:2]:
+        with open(out / "sensors.csv") as f:
+            runs.append(np.array([float(r["DF_percent"]) for r in csv.DictReader(f)]))
+    ours = (runs[0] + runs[1]) / 2
+    ours_sig = np.abs(runs[0] - runs[1]) / 2 / np.maximum(ours, 1e-12)
     rel = np.abs(ours / ref - 1)
+    # 2 % plus three times the combined noise of the two means (each estimated from two runs).
+    tol = 0.02 + 3 * np.hypot(ref_sig, ours_sig)
     RESULTS.append(f"daylight factor: rtrace {ref.min():.2f}-{ref.max():.2f} %, worst difference {100 * rel.max():.2f} % "
-                   f"(mean {100 * rel.mean():.2f} %)")
-    assert rel.max() < 0.02 or np.all(np.abs(ours - ref) < 0.05), RESULTS[-1]
+                   f"(mean {100 * rel.mean():.2f} %; median tolerance {100 * np.median(tol):.2f} %)")
+    assert np.all((rel < tol) | (np.abs(ours - ref) < 0.05)), RESULTS[-1]
 
 
 def test_lm83_blinds_lower_sda(study, candela_bin, tmp_path):
